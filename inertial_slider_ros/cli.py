@@ -1,0 +1,292 @@
+"""Command line: ``inertial-slider simulate | compare | sweep | fem``.
+
+Offline runs of the physics core (no ROS needed). ``--help`` on every command; bad input
+exits with status 2 and one line that names the key or option and the allowed range.
+"""
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from .physics.config import ConfigError, load_config
+from .physics.friction import MODELS
+from .physics.run import run_many, simulate
+from .physics.waveforms import SHAPES
+
+#: Sweep parameters: (config change, label, unit scale for plots, default range).
+SWEEPS = {
+    "amplitude": ("waveform amplitude", "V", 1.0, (0.5, 300.0, 16, True)),
+    "drop_time": ("drop time", "us", 1e6, (1e-6, 3e-3, 16, True)),
+    "rise_time": ("rise time", "ms", 1e3, (0.5e-3, 50e-3, 12, True)),
+    "slider_mass": ("slider mass", "g", 1e3, (1e-5, 5e-3, 12, True)),
+}
+
+
+class CliError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1 or value > 100000:
+        raise argparse.ArgumentTypeError(f"{value} is out of range (1 .. 100000)")
+    return value
+
+
+def _finite_float(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} must be finite")
+    return value
+
+
+def _load(args):
+    config = load_config(args.config)
+    changes = {}
+    if getattr(args, "shape", None):
+        changes["shape"] = args.shape
+    if getattr(args, "amplitude", None) is not None:
+        changes["amplitude"] = args.amplitude
+    if getattr(args, "direction", None) is not None:
+        changes["direction"] = args.direction
+    if changes:
+        config = config.with_waveform(**changes)
+    if getattr(args, "friction", None):
+        from dataclasses import replace
+        try:
+            config = replace(config, friction=replace(config.friction, model=args.friction))
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+    return config
+
+
+def _plot_steps(path, labels, steps_nm, title):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    bars = ax.bar(labels, steps_nm, color="#4878a8")
+    for bar, value in zip(bars, steps_nm):
+        ax.annotate(f"{value:.2f}", (bar.get_x() + bar.get_width() / 2, value),
+                    ha="center", va="bottom", fontsize=9)
+    ax.set_ylabel("step per period (nm)")
+    ax.set_ylim(min(steps_nm) * 0.95, max(steps_nm) * 1.03)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def cmd_simulate(args):
+    """Run one drive and print its steps."""
+    config = _load(args)
+    result = simulate(config, args.cycles, trace_dt=1e-6 if args.plot else None)
+    if args.json:
+        print(json.dumps(result.to_dict()))
+    else:
+        print(f"{config.path}: {config.waveform.shape} drive, {config.friction.model} friction, "
+              f"{args.cycles} periods")
+        for i, step in enumerate(result.steps_m, 1):
+            print(f"  period {i:4d}: step {step * 1e9:10.4f} nm")
+        print(f"mean step {result.mean_step_m * 1e9:.4f} nm, final position "
+              f"{result.final_position_m * 1e9:.2f} nm, {result.sim_time_s:.4f} s simulated in "
+              f"{result.wall_time_s:.3f} s (real-time factor {result.real_time_factor:.1f})")
+    if args.plot:
+        _plot_trace(args.plot, result, config)
+    return 0
+
+
+def _plot_trace(path, result, config):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    tr = result.trace
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7.5, 5.5), sharex=True)
+    ax1.plot(tr[:, 0] * 1e3, tr[:, 1] * 1e9, label="slider x_s")
+    ax1.plot(tr[:, 0] * 1e3, tr[:, 2] * 1e9, label="plate x_a", lw=0.8)
+    ax1.set_ylabel("position (nm)")
+    ax1.legend(loc="upper left")
+    ax2.plot(tr[:, 0] * 1e3, tr[:, 3], color="k", lw=0.8)
+    ax2.set_ylabel("voltage (V)")
+    ax2.set_xlabel("time (ms)")
+    ax1.set_title(f"{config.waveform.shape} drive, {config.friction.model} friction: mean step "
+                  f"{result.mean_step_m * 1e9:.2f} nm", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def compare_shapes(config, cycles, workers=None, progress=True):
+    """Step sizes of the four paper shapes on one device (the paper's Fig. 14)."""
+    results = run_many([config.with_shape(s) for s in SHAPES], cycles, workers=workers,
+                       progress="compare" if progress else None)
+    return {s: r for s, r in zip(SHAPES, results)}
+
+
+def cmd_compare(args):
+    """The paper's Fig. 14: the four shapes side by side."""
+    config = _load(args)
+    results = compare_shapes(config, args.cycles, progress=not args.json)
+    steps = {s: r.mean_step_m for s, r in results.items()}
+    order = sorted(SHAPES, key=lambda s: -steps[s])
+    paper_order = ["exponential", "cubic", "quadratic", "linear"]
+    if args.json:
+        print(json.dumps({"config": config.path, "friction": config.friction.model,
+                          "steps_m": steps, "order": order,
+                          "paper_order_holds": order == paper_order,
+                          "relative_to_linear": {s: steps[s] / steps["linear"] for s in SHAPES},
+                          "wall_time_s": sum(r.wall_time_s for r in results.values())}))
+    else:
+        print(f"{config.path}: {config.friction.model} friction, mean of periods 2..{args.cycles}")
+        print(f"{'shape':12s} {'step (nm)':>12s} {'vs linear':>10s}")
+        for s in SHAPES:
+            print(f"{s:12s} {steps[s] * 1e9:12.4f} {steps[s] / steps['linear']:10.4f}")
+        verdict = "holds" if order == paper_order else "does not hold"
+        print(f"paper's order exponential > cubic > quadratic > linear: {verdict}")
+    if args.plot:
+        _plot_steps(args.plot, list(SHAPES), [steps[s] * 1e9 for s in SHAPES],
+                    f"step per waveform ({config.friction.model} friction)")
+    return 0
+
+
+def _sweep_values(args):
+    label, unit, scale, (lo, hi, n, log) = SWEEPS[args.param]
+    if args.values:
+        try:
+            values = [float(v) for v in args.values.split(",")]
+        except ValueError:
+            raise CliError(f"--values: {args.values!r} must be comma-separated numbers") from None
+    else:
+        lo = args.start if args.start is not None else lo
+        hi = args.stop if args.stop is not None else hi
+        n = args.points or n
+        if not (lo > 0 and hi > lo):
+            raise CliError(f"--start/--stop: need 0 < start < stop (got {lo}, {hi})")
+        values = list(np.geomspace(lo, hi, n) if log else np.linspace(lo, hi, n))
+    if any(not math.isfinite(v) or v <= 0 for v in values):
+        raise CliError("--values: every value must be finite and > 0")
+    return values
+
+
+def sweep_configs(config, param, values):
+    """One config per value of the swept parameter."""
+    if param == "slider_mass":
+        return [config.with_slider_mass(v) for v in values]
+    return [config.with_waveform(**{param: v}) for v in values]
+
+
+def cmd_sweep(args):
+    """Step size against one parameter, with a plot."""
+    config = _load(args)
+    values = _sweep_values(args)
+    configs = sweep_configs(config, args.param, values)
+    results = run_many(configs, args.cycles, progress=None if args.json else f"sweep {args.param}")
+    steps = [r.mean_step_m for r in results]
+    label, unit, scale, _ = SWEEPS[args.param]
+    if args.json:
+        print(json.dumps({"param": args.param, "values": values, "steps_m": steps,
+                          "shape": config.waveform.shape, "friction": config.friction.model}))
+    else:
+        print(f"{'%s (%s)' % (label, unit):>22s} {'step (nm)':>12s}")
+        for v, s in zip(values, steps):
+            print(f"{v * scale:22.6g} {s * 1e9:12.4f}")
+    if args.plot:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(figsize=(6.4, 4.0))
+        ax.plot(np.array(values) * scale, np.array(steps) * 1e9, "o-")
+        ax.set_xscale("log")
+        ax.axhline(0.0, color="0.6", lw=0.8)
+        ax.set_xlabel(f"{label} ({unit})")
+        ax.set_ylabel("step per period (nm)")
+        ax.set_title(f"{config.waveform.shape} drive, {config.friction.model} friction",
+                     fontsize=10)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(args.plot, dpi=120)
+        plt.close(fig)
+    return 0
+
+
+def cmd_fem(args):
+    """Build, validate and reduce the FEM models; write the plant file."""
+    try:
+        from .fem.pipeline import main as fem_main
+    except ImportError as exc:
+        raise CliError(f"the FEM pipeline is not available: {exc}") from None
+    return fem_main(args)
+
+
+def build_parser():
+    """The argparse tree of all commands."""
+    parser = argparse.ArgumentParser(
+        prog="inertial-slider",
+        description="Offline runs of the piezoelectric stick-slip inertial slider simulator.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def common(p, cycles):
+        p.add_argument("config", help="device and drive YAML (e.g. config/paper.yaml)")
+        p.add_argument("--cycles", type=_positive_int, default=cycles,
+                       help=f"drive periods to run (default {cycles})")
+        p.add_argument("--json", action="store_true", help="print one JSON object")
+        p.add_argument("--plot", metavar="FILE.png", help="write a PNG plot")
+        p.add_argument("--friction", choices=MODELS, help="override the friction law")
+
+    p = sub.add_parser("simulate", help="run one drive, print the step per period")
+    common(p, 10)
+    p.add_argument("--shape", choices=SHAPES, help="override the waveform shape")
+    p.add_argument("--amplitude", type=_finite_float, help="override the amplitude (V)")
+    p.add_argument("--direction", type=int, choices=(1, -1), help="+1 forward, -1 reverse")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("compare", help="the four waveform shapes side by side (paper Fig. 14)")
+    common(p, 5)
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("sweep", help="step size against one parameter")
+    common(p, 4)
+    p.add_argument("--param", choices=sorted(SWEEPS), required=True, help="what to sweep")
+    p.add_argument("--values", help="comma-separated values in SI units")
+    p.add_argument("--start", type=_finite_float, help="first value (SI), log-spaced range")
+    p.add_argument("--stop", type=_finite_float, help="last value (SI)")
+    p.add_argument("--points", type=_positive_int, help="number of values in the range")
+    p.add_argument("--shape", choices=SHAPES, help="override the waveform shape")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("fem", help="build, validate and reduce the FEM models")
+    p.add_argument("--mesh", choices=("coarse", "paper", "fine"), default="paper",
+                   help="mesh density (paper: 50 x 50 x 8 hexahedra on the plate)")
+    p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    p.add_argument("--output", metavar="PATH", help="where to write the plant file "
+                   "(default config/plant_fem.yaml)")
+    p.add_argument("--vtk", metavar="DIR", help="write deformation and mode shapes for ParaView")
+    p.add_argument("--plot", metavar="FILE.png", help="full against reduced frequency response")
+    p.set_defaults(func=cmd_fem)
+    return parser
+
+
+def main(argv=None):
+    """Entry point of the ``inertial-slider`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (ConfigError, CliError, ValueError) as exc:
+        print(f"inertial-slider: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

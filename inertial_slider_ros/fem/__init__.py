@@ -1,0 +1,1 @@
+"""Offline FEM pipeline: PZT plate and stack models, validation, modal reduction."""

@@ -1,0 +1,1 @@
+"""Physics core: waveforms, friction laws, plants and the integrator. Imports no rclpy."""

@@ -1,0 +1,308 @@
+"""Device-and-drive configuration files (INTERFACES.md, "Configuration files").
+
+One YAML file describes one slider, actuator, friction law and drive. Loading checks
+every key: an unknown key, a missing key, a wrong type, NaN or a value outside its range
+raises :class:`ConfigError` with one line that names the key and what is allowed.
+"""
+
+import math
+import os
+import re
+from dataclasses import dataclass, field, replace
+
+import yaml
+
+from .friction import MODELS, Friction
+from .plant import ModalPlant
+from .waveforms import SHAPES, Waveform
+
+
+class ConfigError(ValueError):
+    """A configuration value that cannot be used; the message names the key."""
+
+
+class YamlLoader(yaml.SafeLoader):
+    """SafeLoader that also reads ``7.0e8`` and ``1e-3`` as floats (YAML 1.2 style).
+
+    PyYAML follows YAML 1.1, where an exponent needs a sign and a mantissa needs a dot,
+    so ``7.0e8`` would arrive as a string: a surprise no config author expects.
+    """
+
+
+YamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                  |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                  |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                  |[-+]?\.(?:inf|Inf|INF)
+                  |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def read_yaml(path):
+    """Load a YAML file with :class:`YamlLoader`."""
+    with open(path, encoding="utf-8") as handle:
+        return yaml.load(handle, Loader=YamlLoader)  # noqa: S506 - a SafeLoader subclass
+
+
+# key: (required, kind, check, allowed-range text); kind "float", "int", "str", "choice"
+_POS = (lambda v: v > 0.0, "> 0")
+_NONNEG = (lambda v: v >= 0.0, ">= 0")
+_SCHEMA = {
+    "slider": {
+        "mass": (True, "float", *_POS, "kg"),
+        "preload": (False, "float", *_NONNEG, "N"),
+        "travel": (False, "float", *_POS, "m"),
+    },
+    "actuator": {
+        "model": (True, "choice", ("lumped", "fem"), None, ""),
+        "mass": (False, "float", *_POS, "kg"),
+        "stiffness": (False, "float", *_POS, "N/m"),
+        "damping_ratio": (False, "float", lambda v: 0.0 <= v < 1.0, "in [0, 1)", ""),
+        "damping": (False, "float", *_NONNEG, "N*s/m"),
+        "stroke_per_volt": (False, "float", lambda v: v != 0.0, "!= 0", "m/V"),
+        "plant_file": (False, "str", None, None, ""),
+        "max_voltage": (False, "float", *_POS, "V"),
+    },
+    "friction": {
+        "model": (True, "choice", MODELS, None, ""),
+        "mu_static": (True, "float", *_POS, ""),
+        "mu_kinetic": (True, "float", *_POS, ""),
+        "stribeck_velocity": (False, "float", *_POS, "m/s"),
+        "stribeck_exponent": (False, "float", *_POS, ""),
+        "viscous": (False, "float", *_NONNEG, "N*s/m"),
+        "stick_velocity": (False, "float", *_POS, "m/s"),
+        "sigma0": (False, "float", *_POS, "N/m"),
+        "sigma1": (False, "float", *_NONNEG, "N*s/m"),
+    },
+    "waveform": {
+        "shape": (True, "choice", SHAPES, None, ""),
+        "amplitude": (True, "float", *_POS, "V"),
+        "rise_time": (True, "float", *_POS, "s"),
+        "drop_time": (True, "float", *_POS, "s"),
+        "delay_time": (True, "float", *_NONNEG, "s"),
+        "direction": (False, "choice", (1, -1), None, ""),
+    },
+    "simulation": {
+        "tolerance": (False, "float", *_POS, ""),
+        "max_step": (False, "float", *_POS, "s"),
+        "min_step": (False, "float", *_POS, "s"),
+    },
+}
+_TOP_OPTIONAL = {"simulation", "description"}
+_LUMPED_REQUIRED = ("mass", "stiffness", "stroke_per_volt")
+_FRICTION_REQUIRED = {
+    "stribeck": ("stribeck_velocity",),
+    "exponential": ("stribeck_velocity",),
+    "karnopp": ("stick_velocity",),
+    "lugre": ("sigma0", "sigma1", "stribeck_velocity"),
+}
+
+#: Default voltage limit of the plate: 600 V/mm across 0.75 mm. Shear plates are driven
+#: across their poling direction and are rated lower than along it (PI's PICA shear
+#: actuators: +-250 V on 0.5 mm, i.e. 500 V/mm); the paper drives 300 V = 400 V/mm.
+DEFAULT_MAX_VOLTAGE = 450.0
+
+
+def _check_value(section, key, value):
+    """Validate one value against the schema; return it converted."""
+    _, kind, check, allowed, unit = _SCHEMA[section][key]
+    name = f"{section}.{key}"
+    unit_text = f" {unit}" if unit else ""
+    if kind == "choice":
+        if value not in check or isinstance(value, bool):
+            raise ConfigError(f"{name}: {value!r} is not one of {', '.join(map(str, check))}")
+        return value
+    if kind == "str":
+        if not isinstance(value, str) or not value:
+            raise ConfigError(f"{name}: {value!r} must be a non-empty string (a file name)")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{name}: {value!r} must be a number{unit_text} ({allowed})")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(f"{name}: {value!r} must be finite ({allowed}{unit_text})")
+    if not check(value):
+        raise ConfigError(f"{name}: {value!r} is out of range (must be {allowed}{unit_text})")
+    return value
+
+
+def _check_sections(data):
+    if not isinstance(data, dict):
+        raise ConfigError("the file must hold a YAML mapping with sections "
+                          + ", ".join(_SCHEMA))
+    for key in data:
+        if key not in _SCHEMA and key not in _TOP_OPTIONAL:
+            raise ConfigError(f"{key}: unknown section (allowed: {', '.join(_SCHEMA)}, "
+                              "description)")
+    out = {}
+    for section, keys in _SCHEMA.items():
+        raw = data.get(section, {} if section in _TOP_OPTIONAL else None)
+        if raw is None:
+            raise ConfigError(f"{section}: missing section")
+        if not isinstance(raw, dict):
+            raise ConfigError(f"{section}: must be a mapping of keys to values")
+        for key in raw:
+            if key not in keys:
+                raise ConfigError(f"{section}.{key}: unknown key (allowed: {', '.join(keys)})")
+        for key, spec in keys.items():
+            if spec[0] and key not in raw:
+                raise ConfigError(f"{section}.{key}: missing key")
+        out[section] = {k: _check_value(section, k, v) for k, v in raw.items()}
+    return out
+
+
+@dataclass
+class SimConfig:
+    """A validated device + drive description."""
+
+    slider: dict
+    actuator: dict
+    friction: Friction
+    waveform: Waveform
+    simulation: dict = field(default_factory=dict)
+    path: str = ""
+    description: str = ""
+
+    @property
+    def base_dir(self) -> str:
+        """Folder that relative paths in the file (plant_file) refer to."""
+        return os.path.dirname(os.path.abspath(self.path)) if self.path else os.getcwd()
+
+    @property
+    def max_voltage(self) -> float:
+        """Largest drive voltage magnitude the amplifier and plate accept (V)."""
+        return float(self.actuator.get("max_voltage", DEFAULT_MAX_VOLTAGE))
+
+    @property
+    def travel(self) -> float:
+        """Travel range of the slider, end stop to end stop (m); inf if not given."""
+        return float(self.slider.get("travel", math.inf))
+
+    def with_shape(self, shape):
+        """The same config with another waveform shape."""
+        return replace(self, waveform=replace(self.waveform, shape=shape))
+
+    def with_waveform(self, **changes):
+        """The same config with waveform fields changed (validated)."""
+        try:
+            return replace(self, waveform=replace(self.waveform, **changes))
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+
+    def with_slider_mass(self, mass):
+        """The same config with another slider mass (kg)."""
+        _check_value("slider", "mass", mass)
+        return replace(self, slider={**self.slider, "mass": float(mass)})
+
+    def build_plant(self) -> ModalPlant:
+        """The plant this config describes (lumped, or the FEM-reduced plant file)."""
+        act = self.actuator
+        mass = self.slider["mass"]
+        preload = self.slider.get("preload", 0.0)
+        if act["model"] == "lumped":
+            return lumped_plant(act, mass, preload)
+        plant_path = os.path.join(self.base_dir, act["plant_file"])
+        return load_plant_file(plant_path, mass, preload)
+
+    def simulator_options(self) -> dict:
+        """Keyword arguments for :class:`~inertial_slider_ros.physics.integrator.Simulator`."""
+        return dict(self.simulation)
+
+
+def lumped_plant(act, slider_mass, preload):
+    """One-mode plant from the actuator section (damping_ratio or damping)."""
+    if "damping" in act and "damping_ratio" in act:
+        raise ConfigError("actuator: give damping_ratio or damping, not both")
+    mass, stiffness = act["mass"], act["stiffness"]
+    if "damping" in act:
+        damping = act["damping"]
+    else:
+        damping = 2.0 * act.get("damping_ratio", 0.0) * math.sqrt(stiffness * mass)
+    return ModalPlant.lumped(mass, stiffness, damping, act["stroke_per_volt"], slider_mass,
+                             preload)
+
+
+def load_plant_file(path, slider_mass, preload=0.0) -> ModalPlant:
+    """Read a reduced plant file (INTERFACES.md format)."""
+    try:
+        data = read_yaml(path)
+    except FileNotFoundError:
+        raise ConfigError(f"actuator.plant_file: {path} does not exist (run "
+                          "'inertial-slider fem' to create it)") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"actuator.plant_file: {path} is not valid YAML ({exc})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("modes"), list):
+        raise ConfigError(f"actuator.plant_file: {path} has no 'modes' list")
+    try:
+        return ModalPlant.from_modes(data["modes"], data.get("residual") or {}, slider_mass,
+                                     preload, data.get("provenance"))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ConfigError(f"actuator.plant_file: {path}: {exc}") from None
+
+
+def parse_config(data, path="") -> SimConfig:
+    """Validate a loaded mapping and build the config."""
+    sections = _check_sections(data)
+    act = sections["actuator"]
+    if act["model"] == "lumped":
+        for key in _LUMPED_REQUIRED:
+            if key not in act:
+                raise ConfigError(f"actuator.{key}: missing key (needed by the lumped model)")
+    elif "plant_file" not in act:
+        raise ConfigError("actuator.plant_file: missing key (needed by the fem model)")
+    fr = sections["friction"]
+    for key in _FRICTION_REQUIRED.get(fr["model"], ()):
+        if key not in fr:
+            raise ConfigError(f"friction.{key}: missing key (needed by {fr['model']})")
+    if fr["mu_static"] < fr["mu_kinetic"]:
+        raise ConfigError(f"friction.mu_static: {fr['mu_static']} is out of range "
+                          f"(must be >= mu_kinetic = {fr['mu_kinetic']})")
+    try:
+        friction = Friction(**fr)
+        waveform = Waveform(**sections["waveform"])
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise ConfigError("description: must be a string")
+    return SimConfig(sections["slider"], act, friction, waveform, sections["simulation"],
+                     path, description)
+
+
+def load_config(path) -> SimConfig:
+    """Load and validate a config file; errors name the file and the key."""
+    try:
+        data = read_yaml(path)
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
+    try:
+        config = parse_config(data, path)
+        config.build_plant()     # fails early on a bad or missing plant file
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    return config
+
+
+def package_config_dir() -> str:
+    """The config/ folder: next to the package in a checkout, or the installed share."""
+    here = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    candidate = os.path.join(here, "config")
+    if os.path.isdir(candidate):
+        return candidate
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return os.path.join(get_package_share_directory("inertial_slider_ros"), "config")
+    except Exception:  # noqa: BLE001 - no ament index: fall back to the checkout layout
+        return candidate
+
+
+def default_config_path() -> str:
+    """config/paper_fem.yaml when the FEM plant exists, else config/paper.yaml."""
+    folder = package_config_dir()
+    fem = os.path.join(folder, "paper_fem.yaml")
+    if os.path.exists(fem) and os.path.exists(os.path.join(folder, "plant_fem.yaml")):
+        return fem
+    return os.path.join(folder, "paper.yaml")

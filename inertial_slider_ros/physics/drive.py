@@ -1,0 +1,171 @@
+"""The simulated amplifier in front of the plate: streamed samples and held set-points.
+
+What reaches the plate is one voltage sample per ``1/sample_rate``, interpolated linearly
+between samples (so a stream at 250 kHz reproduces the 4 us drop exactly). Two inputs:
+
+- a *stream* of samples (the waveform topic), played in order through a jitter buffer:
+  playback starts ``latency`` after the first sample of a burst arrives; when the buffer
+  runs dry the last value (or zero) is held and the gap is counted;
+- a *set-point* (the voltage topic), followed with a finite slew rate and held.
+
+The last input to arrive chooses which one drives. Bad input never reaches the plate:
+non-finite or malformed chunks are refused, voltages beyond the plate's rating clipped,
+and every event is counted in :attr:`VoltageSource.counts`. No ROS in here.
+"""
+
+import math
+from collections import deque
+
+import numpy as np
+
+from .waveforms import piecewise_linear
+
+COUNT_NAMES = ("rejected_chunks", "empty_chunks", "oversized_chunks", "rejected_setpoints",
+               "clipped_samples", "overflow_samples", "underruns", "held_samples")
+
+
+class VoltageSource:
+    """Sample-by-sample drive voltage from a stream and a slew-limited set-point."""
+
+    def __init__(self, sample_rate, max_voltage, slew_rate=1e8, latency=5e-3,
+                 underrun="hold", max_chunk=None, max_buffer_s=2.0):
+        """``sample_rate`` Hz, ``max_voltage`` V, ``slew_rate`` V/s, ``latency`` s."""
+        if not (math.isfinite(sample_rate) and sample_rate > 0):
+            raise ValueError("sample_rate must be finite and > 0")
+        if underrun not in ("hold", "zero"):
+            raise ValueError("underrun must be 'hold' or 'zero'")
+        self.sample_rate = float(sample_rate)
+        self.max_voltage = float(max_voltage)
+        self.slew_rate = float(slew_rate)
+        self.latency = float(latency)
+        self.underrun = underrun
+        self.max_chunk = int(max_chunk or self.sample_rate)          # one second of samples
+        self.max_buffer = int(max_buffer_s * self.sample_rate)
+        self.counts = dict.fromkeys(COUNT_NAMES, 0)
+        self.reset()
+
+    def reset(self):
+        """Output zero, empty buffer, set-point zero, stream idle."""
+        self._chunks = deque()
+        self._buffered = 0
+        self._offset = 0            # samples already consumed from the first chunk
+        self.output = 0.0           # the voltage now on the plate
+        self.setpoint = 0.0
+        self.mode = "setpoint"
+        self._wait = 0              # samples to hold before a new burst plays
+        self._holding = False       # the buffer ran dry and the last value is held
+        self._held_run = 0          # samples held in the current dry spell
+
+    @property
+    def buffered_seconds(self) -> float:
+        """Stream samples waiting, in seconds."""
+        return self._buffered / self.sample_rate
+
+    def push_chunk(self, samples):
+        """Queue stream samples. Returns None if accepted, else the reason for refusal."""
+        try:
+            arr = np.asarray(samples, dtype=float).ravel()
+        except (TypeError, ValueError):
+            self.counts["rejected_chunks"] += 1
+            return "chunk is not an array of numbers"
+        if arr.size == 0:
+            self.counts["empty_chunks"] += 1
+            return "empty chunk"
+        if arr.size > self.max_chunk:
+            self.counts["oversized_chunks"] += 1
+            return f"chunk of {arr.size} samples exceeds {self.max_chunk} (1 s of samples)"
+        if not np.all(np.isfinite(arr)):
+            self.counts["rejected_chunks"] += 1
+            return "chunk holds NaN or inf"
+        over = np.abs(arr) > self.max_voltage
+        if over.any():
+            self.counts["clipped_samples"] += int(over.sum())
+            arr = np.clip(arr, -self.max_voltage, self.max_voltage)
+        room = self.max_buffer - self._buffered
+        reason = None
+        if arr.size > room:
+            self.counts["overflow_samples"] += arr.size - max(room, 0)
+            arr = arr[:max(room, 0)]
+            reason = "buffer full: samples beyond 2 s dropped"
+        if arr.size:
+            gap = self._holding and self._held_run < self.sample_rate    # held < 1 s
+            if gap:
+                self.counts["underruns"] += 1        # a stream that was late: play at once
+            elif self.mode != "stream" or self._buffered == 0:
+                self._wait = int(round(self.latency * self.sample_rate))   # a new burst
+            self._holding = False
+            self._held_run = 0
+            self.mode = "stream"
+            self._chunks.append(arr)
+            self._buffered += arr.size
+        return reason
+
+    def set_setpoint(self, volts):
+        """Command a held voltage. Returns None if accepted, else the reason."""
+        try:
+            value = float(volts)
+        except (TypeError, ValueError):
+            self.counts["rejected_setpoints"] += 1
+            return "set-point is not a number"
+        if not math.isfinite(value):
+            self.counts["rejected_setpoints"] += 1
+            return "set-point is NaN or inf"
+        reason = None
+        if abs(value) > self.max_voltage:
+            self.counts["clipped_samples"] += 1
+            value = math.copysign(self.max_voltage, value)
+            reason = f"set-point clipped to +-{self.max_voltage:g} V"
+        self.setpoint = value
+        self.mode = "setpoint"
+        self._chunks.clear()
+        self._buffered = 0
+        self._offset = 0
+        self._holding = False
+        return reason
+
+    def _take_stream(self, n):
+        out = np.empty(n)
+        i = 0
+        while i < n and self._wait > 0:
+            k = min(self._wait, n - i)
+            out[i:i + k] = self.output
+            self._wait -= k
+            i += k
+        while i < n and self._chunks:
+            chunk = self._chunks[0]
+            k = min(chunk.size - self._offset, n - i)
+            out[i:i + k] = chunk[self._offset:self._offset + k]
+            self._offset += k
+            self._buffered -= k
+            i += k
+            if self._offset == chunk.size:
+                self._chunks.popleft()
+                self._offset = 0
+        if i < n:
+            hold = out[i - 1] if i > 0 else self.output
+            out[i:] = hold if self.underrun == "hold" else 0.0
+            self.counts["held_samples"] += n - i
+            self._held_run += n - i
+            self._holding = True
+        return out
+
+    def _take_setpoint(self, n):
+        step = self.slew_rate / self.sample_rate
+        delta = np.clip(self.setpoint - self.output, -step * n, step * n)
+        ramp = self.output + np.sign(delta) * np.minimum(np.arange(1, n + 1) * step, abs(delta))
+        return ramp
+
+    def take(self, n):
+        """The next ``n`` samples on the plate (values at the ends of n sample intervals)."""
+        if n <= 0:
+            return np.empty(0)
+        out = self._take_stream(n) if self.mode == "stream" else self._take_setpoint(n)
+        return out
+
+    def pieces(self, n):
+        """The next n samples as linear pieces for the integrator (continuous with the last)."""
+        samples = self.take(n)
+        rows = piecewise_linear(samples, 1.0 / self.sample_rate, self.output)
+        if samples.size:
+            self.output = float(samples[-1])
+        return rows

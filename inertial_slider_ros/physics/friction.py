@@ -1,0 +1,95 @@
+"""Friction laws at the slider-plate contact (MODEL.md section 5, paper section II-B).
+
+Sign convention: ``F`` is the friction force that opposes a positive relative velocity
+``v = x_s' - x_a'``; the slider receives ``-F`` and the actuator ``+F``.
+
+- ``coulomb``: ``F = F_c sgn(v)`` while sliding; sticking holds while ``|F_a| <= F_s``.
+- ``stribeck``: ``(F_c + (F_s - F_c) exp(-(|v|/v_s)**delta)) sgn(v) + k_v v``.
+- ``karnopp``: a stick band ``|v| < dv`` inside which the relative velocity is held at zero
+  and ``F = clip(F_a, -F_s, F_s)``; ``F_c sgn(v) + k_v v`` outside.
+- ``exponential``: the paper's eq. 5, ``sgn(v) (F_c + (F_s - F_c) exp(-(v/v_s)**2))``.
+- ``lugre`` (default): the bristle model of Canudas de Wit et al. (1995) with state z,
+  ``z' = v - sigma0 |v| z / g(v)``, ``F = sigma0 z + sigma1 z' + sigma2 v``.
+
+The four ideal-stick laws are integrated as a hybrid system (a stuck state with its own
+equations); LuGre is smooth and integrated as one stiff system. This module holds the
+parameters and the plain-Python force laws; the compiled kernel in
+:mod:`inertial_slider_ros.physics.integrator` evaluates the same formulas.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+GRAVITY = 9.81  # m/s^2, MODEL.md section 3
+
+MODELS = ("coulomb", "stribeck", "karnopp", "exponential", "lugre")
+MODEL_ID = {name: i for i, name in enumerate(MODELS)}
+
+#: Layout of the parameter vector handed to the kernel.
+PARAM_FIELDS = ("model", "F_c", "F_s", "v_s", "delta", "k_v", "dv", "sigma0", "sigma1")
+
+
+@dataclass(frozen=True)
+class Friction:
+    """Friction law and its coefficients (SI units)."""
+
+    model: str = "lugre"
+    mu_static: float = 0.53
+    mu_kinetic: float = 0.36
+    stribeck_velocity: float = 1.0e-3
+    stribeck_exponent: float = 2.0
+    viscous: float = 0.0
+    stick_velocity: float = 1.0e-6
+    sigma0: float = 4.0e5
+    sigma1: float = 5.1
+
+    def __post_init__(self):
+        """Refuse coefficients outside their physical range, naming the key."""
+        if self.model not in MODELS:
+            raise ValueError(f"friction.model: {self.model!r} is not one of {', '.join(MODELS)}")
+        checks = (
+            ("mu_kinetic", self.mu_kinetic > 0.0, "> 0"),
+            ("mu_static", self.mu_static >= self.mu_kinetic, ">= mu_kinetic"),
+            ("stribeck_velocity", self.stribeck_velocity > 0.0, "> 0"),
+            ("stribeck_exponent", self.stribeck_exponent > 0.0, "> 0"),
+            ("viscous", self.viscous >= 0.0, ">= 0"),
+            ("stick_velocity", self.stick_velocity > 0.0, "> 0"),
+            ("sigma0", self.sigma0 > 0.0, "> 0"),
+            ("sigma1", self.sigma1 >= 0.0, ">= 0"),
+        )
+        for name, ok, allowed in checks:
+            value = getattr(self, name)
+            if not np.isfinite(value) or not ok:
+                raise ValueError(f"friction.{name}: {value!r} must be finite and {allowed}")
+
+    def forces(self, normal_force: float):
+        """Return (F_c, F_s) in newtons for the given normal force."""
+        return self.mu_kinetic * normal_force, self.mu_static * normal_force
+
+    def params(self, normal_force: float) -> np.ndarray:
+        """The kernel's parameter vector (:data:`PARAM_FIELDS`)."""
+        f_c, f_s = self.forces(normal_force)
+        delta = 2.0 if self.model == "exponential" else self.stribeck_exponent
+        return np.array([MODEL_ID[self.model], f_c, f_s, self.stribeck_velocity, delta,
+                         self.viscous, self.stick_velocity, self.sigma0, self.sigma1])
+
+    def presliding_distance(self, normal_force: float) -> float:
+        """Steady LuGre bristle deflection F_c / sigma0 (m): the scale of pre-sliding."""
+        return self.forces(normal_force)[0] / self.sigma0
+
+    def sliding_force(self, v, normal_force: float) -> np.ndarray:
+        """Steady-state sliding force against relative velocity ``v`` (vectorised).
+
+        For LuGre this is the steady curve ``g(v) sgn(v) + sigma2 v``; for the ideal laws
+        the force while sliding. Used for plots and by the reference solver.
+        """
+        v = np.asarray(v, dtype=float)
+        f_c, f_s = self.forces(normal_force)
+        speed = np.abs(v)
+        if self.model in ("coulomb", "karnopp"):
+            level = np.full_like(speed, f_c)
+        else:
+            delta = 2.0 if self.model == "exponential" else self.stribeck_exponent
+            level = f_c + (f_s - f_c) * np.exp(-(speed / self.stribeck_velocity) ** delta)
+        return np.sign(v) * level + self.viscous * v

@@ -1,0 +1,735 @@
+"""Converged, faster-than-real-time integrator of the stick-slip plant (MODEL.md section 6).
+
+How it works
+------------
+* **Exact linear part.** Between friction updates the plant is linear. For each step
+  length ``h`` of a *ladder* ``h_j = h_0 / 2**j`` the transition matrix and the input
+  responses are precomputed once with a matrix exponential (Van Loan's block method): the
+  voltage enters through a cubic Hermite hold (values and derivatives of the analytic drive
+  at both ends, error O(h**4) on a 12 ms rise), the friction force through a linear hold.
+  The 400 kHz actuator mode is therefore propagated exactly with any step.
+* **Implicit friction.** The end-of-step friction force ``F1`` is found from one scalar
+  equation in the end-of-step relative velocity ``v1 = v_pred + kappa F1(v1)``: the
+  ideal laws in closed form or by Newton, LuGre with its bristle state integrated by the
+  exponential formula for ``z' = v - alpha z`` (stable for the stiff bristle rate
+  ``alpha = sigma0 |v| / g(v)`` of order 1e8 1/s).
+* **Stick as a state.** Coulomb, Stribeck, Karnopp and the exponential law switch to the
+  stuck system (slider and contact one body, its own exact matrices) when the relative
+  velocity reaches zero and the contact can carry the force ``|F_a| <= F_s``; the slider is
+  then *projected* onto the contact each step, so nothing creeps while stuck. Breakaway
+  when ``|F_a| > F_s``. Events are located by halving down the ladder to ``min_step``.
+* **Steps sized to what happens.** While sliding (and always for LuGre) each step is
+  checked by step doubling; the step grows to ``h_0`` while stuck and shrinks to
+  nanoseconds around slip reversals. All step positions are integers on the finest grid,
+  so runs are bit-for-bit deterministic.
+
+The compiled kernel is :func:`_run`. :class:`Simulator` holds the state and the ladders.
+"""
+
+import math
+
+import numpy as np
+import scipy.linalg
+from numba import njit
+
+from .friction import MODEL_ID
+
+LUGRE = MODEL_ID["lugre"]
+KARNOPP = MODEL_ID["karnopp"]
+COULOMB = MODEL_ID["coulomb"]
+
+MODE_STICK = 0
+MODE_SMOOTH = 2   # LuGre: no stick state, one smooth system
+
+#: Counter slots of :attr:`Simulator.counters`.
+COUNTERS = ("accepted", "rejected", "floor", "breakaway", "stick", "reversal", "solver",
+            "evaluations")
+
+#: Columns of the per-piece output rows.
+OUT_COLUMNS = ("t", "x_s", "v_s", "x_a", "v_a", "F", "mode", "V")
+TRACE_COLUMNS = ("t", "x_s", "x_a", "V", "F", "v")
+
+
+# -------------------------------------------------------------------------------------------
+# Precomputation: the ladder of exact discretisations
+# -------------------------------------------------------------------------------------------
+def _balancing(n_modes, omega, d):
+    """Diagonal scaling that makes each modal block [[0, w], [-w, -2 z w]]: keeps expm accurate."""
+    t = np.ones(d)
+    t[n_modes:2 * n_modes] = 1.0 / omega
+    return t
+
+
+def _input_responses(a, b, h, order, scale):
+    """Responses at t=h of x' = A x + b u to u(s) = (s/h)**k, k < order, and e^{Ah}."""
+    d = a.shape[0]
+    inv = 1.0 / scale
+    at = (a * scale[:, None]) * inv[None, :]
+    bt = b * scale
+    z = np.zeros((d + order, d + order))
+    z[:d, :d] = at * h
+    z[:d, d] = bt * h
+    for k in range(order - 1):
+        z[d + k, d + k + 1] = 1.0
+    e = scipy.linalg.expm(z)
+    phi = (e[:d, :d] * inv[:, None]) * scale[None, :]
+    resp = e[:d, d:] * inv[:, None]
+    # column k holds the response to (s/h)**k / k!
+    fact = np.array([math.factorial(k) for k in range(order)], dtype=float)
+    return phi, resp * fact[None, :]
+
+
+# Hermite basis on [0, 1] in monomials: columns V0, h V0', V1, h V1'; rows s^0..s^3.
+_HERMITE = np.array([[1.0, 0.0, 0.0, 0.0],
+                     [0.0, 1.0, 0.0, 0.0],
+                     [-3.0, -2.0, 3.0, -1.0],
+                     [2.0, 1.0, -2.0, 1.0]])
+_LINEAR = np.array([[1.0, 0.0],
+                    [-1.0, 1.0]])
+
+
+class Ladder:
+    """Exact step matrices for ``h_j = h0 / 2**j``, j < levels, slip and stick systems."""
+
+    def __init__(self, plant, h0, levels):
+        """Compute the matrices; ``h0`` is the longest step, ``levels`` the ladder depth."""
+        d = plant.state_size()
+        self.h0, self.levels = h0, levels
+        a_slip, bv_slip, bf = plant.slip_system()
+        a_stick, bv_stick = plant.stick_system()
+        scale = _balancing(plant.n_modes, plant.omega, d)
+        self.phi = np.zeros((levels, 2, d, d))
+        self.gv = np.zeros((levels, 2, d, 4))
+        self.gf = np.zeros((levels, d, 2))
+        for j in range(levels):
+            h = h0 / 2.0 ** j
+            for m, (a, bv) in enumerate(((a_slip, bv_slip), (a_stick, bv_stick))):
+                phi, rv = _input_responses(a, bv, h, 4, scale)
+                self.phi[j, m] = phi
+                self.gv[j, m] = rv @ _HERMITE
+            _, rf = _input_responses(a_slip, bf, h, 2, scale)
+            self.gf[j] = rf @ _LINEAR
+
+
+# -------------------------------------------------------------------------------------------
+# Compiled kernel
+# -------------------------------------------------------------------------------------------
+@njit(cache=True, inline='always')
+def _voltage(pc, s):
+    """Value and derivative of a piece's analytic voltage at local time s."""
+    e = 0.0
+    if pc[5] != 0.0:
+        e = pc[5] * math.exp(pc[6] * s)
+    v = pc[1] + s * (pc[2] + s * (pc[3] + s * pc[4])) + e
+    dv = pc[2] + s * (2.0 * pc[3] + 3.0 * s * pc[4]) + pc[6] * e
+    return v, dv
+
+
+@njit(cache=True, inline='always')
+def _propagate(phi, g, y, u, out):
+    """Set out = phi @ y + g @ u (small dense, written out for speed)."""
+    d = y.size
+    for i in range(d):
+        acc = 0.0
+        for k in range(d):
+            acc += phi[i, k] * y[k]
+        for k in range(u.size):
+            acc += g[i, k] * u[k]
+        out[i] = acc
+
+
+@njit(cache=True, inline='always')
+def _dot(a, b):
+    acc = 0.0
+    for i in range(a.size):
+        acc += a[i] * b[i]
+    return acc
+
+
+@njit(cache=True, inline='always')
+def _level_of(speed, p):
+    """Sliding force level g(|v|) = F_c + (F_s - F_c) exp(-(|v|/v_s)^delta)."""
+    if p[0] == COULOMB or p[0] == KARNOPP:
+        return p[1]
+    r = speed / p[3]
+    x = r * r if p[4] == 2.0 else r ** p[4]
+    return p[1] + (p[2] - p[1]) * math.exp(-x)
+
+
+@njit(cache=True, inline='always')
+def _slip_law(v, s, p):
+    """Ideal-law sliding force in direction s and its derivative d F / d v."""
+    speed = abs(v)
+    f = s * _level_of(speed, p) + p[5] * v
+    df = p[5]
+    if p[0] != COULOMB and p[0] != KARNOPP and speed > 0.0:
+        x = (speed / p[3]) ** p[4]
+        df += -s * (p[2] - p[1]) * math.exp(-x) * p[4] * x / speed * (1.0 if v > 0 else -1.0)
+    return f, df
+
+
+@njit(cache=True, inline='always')
+def _solve_ideal(vpred, kap, s, p):
+    """End-of-step relative velocity and force for an ideal law while sliding."""
+    if p[0] == COULOMB or p[0] == KARNOPP:
+        v = (vpred + kap * s * p[1]) / (1.0 - kap * p[5])
+        return v, s * p[1] + p[5] * v, True
+    v = vpred + kap * _slip_law(vpred, s, p)[0]
+    for _ in range(50):
+        f, df = _slip_law(v, s, p)
+        r = v - vpred - kap * f
+        step = r / (1.0 - kap * df)
+        v -= step
+        if abs(step) <= 1e-13 * abs(v) + 1e-22:
+            return v, _slip_law(v, s, p)[0], True
+    return v, _slip_law(v, s, p)[0], False
+
+
+@njit(cache=True, inline='always')
+def _speed_law(speed, p):
+    """Bristle rate alpha = sigma0 |v| / g(|v|) and its derivative in |v|."""
+    r = speed / p[3]
+    x = r * r if p[4] == 2.0 else r ** p[4]
+    ex = (p[2] - p[1]) * math.exp(-x)
+    s0_over_g = p[7] / (p[1] + ex)
+    # d alpha / d speed = (sigma0/g) (1 - speed g'/g), speed g' = -delta x (g - F_c)
+    return s0_over_g * speed, s0_over_g * (1.0 + p[4] * x * ex * s0_over_g / p[7])
+
+
+@njit(cache=True, inline='always')
+def _mean_speed(v0, v1):
+    """Mean of |v| over a step with v linear from v0 to v1, and its derivative in v1."""
+    a0, a1 = abs(v0), abs(v1)
+    s1 = 1.0 if v1 >= 0.0 else -1.0
+    if (v0 >= 0.0) == (v1 >= 0.0):
+        return 0.5 * (a0 + a1), 0.5 * s1
+    den = a0 + a1
+    mean = 0.5 * (v0 * v0 + v1 * v1) / den
+    return mean, (v1 - mean * s1) / den
+
+
+_RECIP = 1.0 / np.arange(1.0, 24.0)   # 1/1 .. 1/23, for the series below
+
+
+@njit(cache=True, inline='always')
+def _phi_functions(alpha, h, out):
+    """Fill out[k] = C_k = int_0^h e^{-alpha s} (h-s)^(k-1)/(k-1)! ds (C_0 = e^{-alpha h}).
+
+    These weigh the bristle solution and its moments: h^k phi_k(-alpha h) in the language
+    of exponential integrators. Series for small alpha*h, the recurrence
+    C_k = (h^(k-1)/(k-1)! - C_(k-1)) / alpha above.
+    """
+    x = alpha * h
+    n = out.size
+    if x < 0.5:
+        hk = 1.0
+        inv_fact = 1.0
+        for k in range(n):
+            # C_k = h^k sum_m (-x)^m / (m+k)!, 15 terms reach 1e-17 at x = 0.5
+            term = inv_fact
+            acc = term
+            for m in range(1, 16):
+                term *= -x * _RECIP[m + k - 1]
+                acc += term
+            out[k] = hk * acc
+            hk *= h
+            inv_fact *= _RECIP[k]
+    else:
+        out[0] = math.exp(-x)
+        inv = 1.0 / alpha
+        hp = 1.0
+        for k in range(1, n):
+            out[k] = (hp - out[k - 1]) * inv
+            hp *= h * _RECIP[k - 1]
+
+
+@njit(cache=True, inline='always')
+def _z_step(z0, v0, v1, h, p, cf):
+    """Bristle state after h with v linear from v0 to v1 (alpha frozen at the mean |v|)."""
+    alpha = _speed_law(_mean_speed(v0, v1)[0], p)[0]
+    _phi_functions(alpha, h, cf[:3])
+    return z0 * cf[0] + v0 * cf[1] + (v1 - v0) / h * cf[2]
+
+
+@njit(cache=True, inline='always')
+def _lugre_force(z, v, p):
+    """F = sigma0 z + sigma1 z' + sigma2 v with z' = v - alpha(v) z."""
+    alpha = _speed_law(abs(v), p)[0]
+    return p[7] * z + p[8] * (v - alpha * z) + p[5] * v
+
+
+@njit(cache=True, inline='always')
+def _lugre_moments(z0, v0, v1, h, p, cf, res):
+    """One LuGre step with v linear from v0 to v1 and alpha frozen at the mean |v|.
+
+    The slider feels the friction only through its impulse J0 = int F ds and first moment
+    J1 = int s F ds, and sigma1 int z' ds = sigma1 (z1 - z0) holds exactly, so the stiff
+    micro-damping spikes at slip reversals need no resolving:
+
+        J0 = sigma0 Z0 + sigma1 (z1 - z0) + sigma2 h (v0 + v1)/2
+        J1 = sigma0 Z1 + sigma1 (h z1 - Z0) + sigma2 h^2 (v0 + 2 v1)/6
+
+    with z(s) = z0 C0 + v0 C1 + g C2 (g the slope of v), Z0 = int z, Z1 = int s z.
+    res receives [z1, J0, J1, dz1, dJ0, dJ1] (derivatives with respect to v1).
+    """
+    mean_speed, dmean = _mean_speed(v0, v1)
+    alpha, dalpha = _speed_law(mean_speed, p)
+    _phi_functions(alpha, h, cf)
+    c0, c1, c2, c3, c4, c5 = cf[0], cf[1], cf[2], cf[3], cf[4], cf[5]
+    g = (v1 - v0) / h
+    # derivatives of C_k with alpha: dC_k = k C_(k+1) - h C_k (dC_0 = -h C_0)
+    d0 = -h * c0
+    d1 = c2 - h * c1
+    d2 = 2.0 * c3 - h * c2
+    d3 = 3.0 * c4 - h * c3
+    d4 = 4.0 * c5 - h * c4
+    z1 = z0 * c0 + v0 * c1 + g * c2
+    z_int = z0 * c1 + v0 * c2 + g * c3
+    z_mom = z0 * (h * c1 - c2) + v0 * (h * c2 - c3) + g * (h * c3 - c4)
+    da = dalpha * dmean
+    dz1 = c2 / h + (z0 * d0 + v0 * d1 + g * d2) * da
+    dz_int = c3 / h + (z0 * d1 + v0 * d2 + g * d3) * da
+    dz_mom = (h * c3 - c4) / h + (z0 * (h * d1 - d2) + v0 * (h * d2 - d3)
+                                  + g * (h * d3 - d4)) * da
+    s0, s1, s2 = p[7], p[8], p[5]
+    res[0] = z1
+    res[1] = s0 * z_int + s1 * (z1 - z0) + s2 * h * 0.5 * (v0 + v1)
+    res[2] = s0 * z_mom + s1 * (h * z1 - z_int) + s2 * h * h * (v0 + 2.0 * v1) / 6.0
+    res[3] = dz1
+    res[4] = s0 * dz_int + s1 * dz1 + s2 * h * 0.5
+    res[5] = s0 * dz_mom + s1 * (h * dz1 - dz_int) + s2 * h * h / 3.0
+
+
+@njit(cache=True, inline='always')
+def _hold_of_moments(j0, j1, h):
+    """Values (F_a, F_b) of the linear hold with impulse j0 and first moment j1."""
+    fb = 6.0 * j1 / (h * h) - 2.0 * j0 / h
+    return 2.0 * j0 / h - fb, fb
+
+
+@njit(cache=True, inline='always')
+def _solve_lugre(vpred, k0, k1, v0, z0, f0, h, p, cnt, cf, res):
+    """Solve R(v1) = v1 - vpred - k0 F_a(v1) - k1 F_b(v1) = 0 for a LuGre step.
+
+    (F_a, F_b) is the linear hold with the step's friction moments. Newton's method,
+    kept inside a bracket that is narrowed as the residual's sign tells; bisection when a
+    Newton step would leave it. Returns (v1, ok); res holds the moments at v1.
+    """
+    lo, hi = -np.inf, np.inf
+    v = vpred + (k0 + k1) * f0
+    for _ in range(100):
+        cnt[7] += 1
+        _lugre_moments(z0, v0, v, h, p, cf, res)
+        fa, fb = _hold_of_moments(res[1], res[2], h)
+        dfa, dfb = _hold_of_moments(res[4], res[5], h)
+        r = v - vpred - k0 * fa - k1 * fb
+        if r > 0.0:
+            hi = min(hi, v)
+        elif r < 0.0:
+            lo = max(lo, v)
+        else:
+            return v, True
+        slope = 1.0 - k0 * dfa - k1 * dfb
+        step = r / slope if slope > 0.0 else np.nan
+        if abs(step) <= 1e-11 * (abs(v) + abs(vpred)) + 1e-20:
+            return v, True
+        vn = v - step
+        if not (lo < vn < hi):
+            if np.isfinite(lo) and np.isfinite(hi):
+                vn = 0.5 * (lo + hi)
+            else:
+                vn = v - r
+        v = vn
+    return v, False
+
+
+@njit(cache=True, inline='always')
+def _slip_step(phi, gv, gf, y0, u, f0, z0, h, s, p, c, y1, w, cnt, cf, res):
+    """One sliding step from y0 into y1. Returns (F1, z1, hold start, hold end, ok).
+
+    ``f0`` is the force at the step's start (ideal laws) or the last hold value, the
+    solver's first guess (LuGre).
+
+    Ideal laws hold the force linearly from F0 to the implicit F1; LuGre holds it with
+    the values that reproduce the step's exact friction moments (see _lugre_moments).
+    """
+    _propagate(phi, gv, y0, u, y1)
+    vpred = _dot(c, y1)
+    for i in range(y0.size):
+        w[i] = gf[i, 0]
+    k0 = _dot(c, w)
+    for i in range(y0.size):
+        w[i] = gf[i, 1]
+    k1 = _dot(c, w)
+    if p[0] == LUGRE:
+        v1, ok = _solve_lugre(vpred, k0, k1, _dot(c, y0), z0, f0, h, p, cnt, cf, res)
+        fa, fb = _hold_of_moments(res[1], res[2], h)
+        z1 = res[0]
+        f1 = _lugre_force(z1, v1, p)
+    else:
+        v1, f1, ok = _solve_ideal(vpred + k0 * f0, k1, s, p)
+        fa, fb, z1 = f0, f1, 0.0
+    for i in range(y0.size):
+        y1[i] += gf[i, 0] * fa + gf[i, 1] * fb
+    return f1, z1, fa, fb, ok
+
+
+@njit(cache=True, inline='always')
+def _step_error(phi_h, gv_h, gf_h, y0, y1, um, fa, fb, z0, h, s, p, c, ym, cf, res, m_s,
+                tol):
+    """Error estimate of a sliding step, relative to the tolerances (<= 1 is good).
+
+    The mid-step state comes from the exact half step under the same hold, so the
+    estimate sees the true velocity there. Ideal laws: how far the force at mid-step
+    departs from the hold, as impulse. LuGre: the step's friction impulse and moment
+    against those of two half steps.
+    """
+    f_mid = 0.5 * (fa + fb)
+    _propagate(phi_h, gv_h, y0, um, ym)
+    for i in range(y0.size):
+        ym[i] += gf_h[i, 0] * fa + gf_h[i, 1] * f_mid
+    vm = _dot(c, ym)
+    if p[0] != LUGRE:
+        dj0 = 0.6667 * h * abs(_slip_law(vm, s, p)[0] - f_mid)
+        dj1 = 0.5 * h * dj0
+    else:
+        # res still holds the full step's moments from the solver's last evaluation
+        v0, v1 = _dot(c, y0), _dot(c, y1)
+        j0, j1, z1 = res[1], res[2], res[0]
+        hm = 0.5 * h
+        _lugre_moments(z0, v0, vm, hm, p, cf, res)
+        j0a, j1a, zm = res[1], res[2], res[0]
+        _lugre_moments(zm, vm, v1, hm, p, cf, res)
+        dj0 = abs(j0a + res[1] - j0)
+        dj1 = abs(j1a + res[2] + hm * res[1] - j1)
+        dj0 = max(dj0, p[7] * abs(res[0] - z1) * h)
+    return max(dj0 / (m_s * tol[1]), abs(h * dj0 - dj1) / (m_s * tol[0]))
+
+
+@njit(cache=True, inline='always')
+def _crossed(y1, s, c, p):
+    """True when a sliding step of an ideal law ends reversed or inside the stick band."""
+    v1 = _dot(c, y1)
+    if p[0] == KARNOPP and abs(v1) < p[6]:
+        return True
+    return s * v1 <= 0.0
+
+
+@njit(cache=True, inline='always')
+def _ring_speed(y, volts, dvolts, force, ring_w, ring_lag, phi_c, b_v):
+    """Velocity amplitude of the actuator's free vibration about its quasi-static motion.
+
+    Sum over oscillatory modes of |phi_i| sqrt((q_i' - q_i,s')^2 + w_i^2 (q_i - q_i,s)^2)
+    with q_i,s = (b_i V + phi_i F) / w_i^2 - (2 zeta_i / w_i) q_i,s' (the damping lag of a
+    slow drive; ``ring_lag`` holds 2 zeta_i / w_i). Also returns the matching acceleration
+    amplitude (each term times w_i) and the displacement amplitude (divided by w_i).
+    """
+    n = ring_w.size
+    speed = 0.0
+    accel = 0.0
+    disp = 0.0
+    for i in range(n):
+        w_i = ring_w[i]
+        if w_i == 0.0:
+            continue
+        w2 = w_i * w_i
+        qd_static = b_v[i] * dvolts / w2
+        dq = y[i] - (b_v[i] * volts + phi_c[i] * force) / w2 + ring_lag[i] * qd_static
+        dqd = y[n + i] - qd_static
+        amp = abs(phi_c[i]) * math.sqrt(dqd * dqd + w2 * dq * dq)
+        speed += amp
+        accel += w_i * amp
+        disp += amp / w_i
+    return speed, accel, disp
+
+
+@njit(cache=True)
+def _run(y, st, cnt, pieces, piece_ladder, lad_m, lad_levels, lad_h0, lad_cap,
+         phi_all, gv_all, gf_all, c, xa_row, va_row, ixs, ivs, fy, fv, p, tol,
+         ring_w, ring_lag, phi_c, b_v, out, trace, trace_dt):
+    """Advance the state through all pieces. st = [t, z, F, delta, mode, trace_count, t_last].
+
+    tol = [atol_x (m), atol_v (m/s), unused, slider mass (kg)]. Returns trace rows.
+    """
+    d = y.size
+    y1 = np.empty(d)
+    ym = np.empty(d)
+    w = np.empty(d)
+    u = np.empty(4)
+    um = np.empty(4)
+    cf = np.empty(6)
+    res = np.empty(6)
+    t = st[0]
+    z = st[1]
+    force = st[2]
+    delta = st[3]
+    mode = int(st[4])
+    n_trace = int(st[5])
+    t_last = st[6]
+    f_s = p[2]
+    m_s = tol[3]
+    hold_end = force
+    for ip in range(pieces.shape[0]):
+        pc = pieces[ip]
+        lad = piece_ladder[ip]
+        finest = lad_levels[lad] - 1
+        cap = lad_cap[lad]
+        total = np.int64(1) << (lad_m[lad] + finest)
+        h_unit = lad_h0[lad] / (np.int64(1) << finest)
+        pos = np.int64(0)
+        level = 0
+        while pos < total:
+            s0 = pos * h_unit
+            v0, dv0 = _voltage(pc, s0)
+            if level < cap:
+                # long steps only while no free vibration could reverse the slip or
+                # break the contact loose between two step ends
+                ring_v, ring_a, ring_x = _ring_speed(y, v0, dv0, force, ring_w, ring_lag,
+                                                     phi_c, b_v)
+                if mode == MODE_STICK:
+                    risky = m_s * ring_a > 0.5 * (f_s - abs(force))
+                else:
+                    risky = ring_v > 0.25 * abs(_dot(c, y))
+                    if mode == MODE_SMOOTH:
+                        # in pre-sliding a vibration far below the bristle deflection
+                        # stays linear; only one that can reverse gross sliding matters
+                        risky = risky and ring_x > 0.05 * p[1] / p[7]
+                if risky:
+                    level = cap
+            span = np.int64(1) << (finest - level)
+            while level < finest and (pos % span != 0 or pos + span > total):
+                level += 1
+                span >>= 1
+            h = span * h_unit
+            v1, dv1 = _voltage(pc, s0 + h)
+            u[0] = v0
+            u[1] = h * dv0
+            u[2] = v1
+            u[3] = h * dv1
+            err = 0.0
+            if mode == MODE_STICK:
+                _propagate(phi_all[lad, level, 1], gv_all[lad, level, 1], y, u, y1)
+                fa = _dot(fy, y1) + fv * v1
+                if abs(fa) > f_s and level < finest:
+                    level += 1
+                    cnt[1] += 1
+                    continue
+                for i in range(d):
+                    y[i] = y1[i]
+                # projection: the slider is the contact plus the stuck offset
+                y[ixs] = _dot(xa_row, y) + delta
+                y[ivs] = _dot(va_row, y)
+                force = fa
+                if abs(fa) > f_s:
+                    cnt[3] += 1
+                    mode = 1 if fa > 0.0 else -1
+                    force = _slip_law(0.0, float(mode), p)[0]
+            else:
+                sdir = float(mode) if mode != MODE_SMOOTH else 0.0
+                f1, z1, fa, fb, ok = _slip_step(
+                    phi_all[lad, level, 0], gv_all[lad, level, 0], gf_all[lad, level], y, u,
+                    hold_end if mode == MODE_SMOOTH else force, z, h, sdir, p, c, y1, w,
+                    cnt, cf, res)
+                if level < finest:
+                    if mode != MODE_SMOOTH and _crossed(y1, sdir, c, p):
+                        level += 1
+                        cnt[1] += 1
+                        continue
+                    hm = 0.5 * h
+                    vm, dvm = _voltage(pc, s0 + hm)
+                    um[0] = v0
+                    um[1] = hm * dv0
+                    um[2] = vm
+                    um[3] = hm * dvm
+                    err = _step_error(phi_all[lad, level + 1, 0], gv_all[lad, level + 1, 0],
+                                      gf_all[lad, level + 1], y, y1, um, fa, fb, z, h, sdir,
+                                      p, c, ym, cf, res, m_s, tol)
+                    if err > 1.0:
+                        level += 1
+                        cnt[1] += 1
+                        continue
+                else:
+                    cnt[2] += 1
+                if not ok:
+                    cnt[6] += 1
+                for i in range(d):
+                    y[i] = y1[i]
+                force, z, hold_end = f1, z1, fb
+                if mode != MODE_SMOOTH and _crossed(y, sdir, c, p):
+                    fa = _dot(fy, y) + fv * v1
+                    if abs(fa) <= f_s:
+                        mode = MODE_STICK
+                        cnt[4] += 1
+                        y[ivs] = _dot(va_row, y)
+                        delta = y[ixs] - _dot(xa_row, y)
+                        force = fa
+                    else:
+                        # the contact cannot stick: it slides the way F_a pulls
+                        new = 1 if fa > 0.0 else -1
+                        if new != mode:
+                            cnt[5] += 1
+                        mode = new
+                        force = _slip_law(_dot(c, y), float(mode), p)[0]
+            pos += span
+            cnt[0] += 1
+            if err < 0.1 and level > 0 and pos % (span << 1) == 0:
+                level -= 1
+            if trace.shape[0] > 0 and n_trace < trace.shape[0]:
+                tn = t + pos * h_unit
+                if tn - t_last >= trace_dt:
+                    trace[n_trace, 0] = tn
+                    trace[n_trace, 1] = y[ixs]
+                    trace[n_trace, 2] = _dot(xa_row, y)
+                    trace[n_trace, 3] = v1
+                    trace[n_trace, 4] = force
+                    trace[n_trace, 5] = _dot(c, y)
+                    n_trace += 1
+                    t_last = tn
+        t += pc[0]
+        out[ip, 0] = t
+        out[ip, 1] = y[ixs]
+        out[ip, 2] = y[ivs]
+        out[ip, 3] = _dot(xa_row, y)
+        out[ip, 4] = _dot(va_row, y)
+        out[ip, 5] = force
+        out[ip, 6] = mode
+        out[ip, 7] = _voltage(pc, pc[0])[0]
+    st[0] = t
+    st[1] = z
+    st[2] = force
+    st[3] = delta
+    st[4] = mode
+    st[5] = n_trace
+    st[6] = t_last
+    return n_trace
+
+
+# -------------------------------------------------------------------------------------------
+# Python front
+# -------------------------------------------------------------------------------------------
+class Simulator:
+    """A plant with a friction law and its integration state.
+
+    ``advance(pieces)`` integrates through piece rows (see
+    :mod:`inertial_slider_ros.physics.waveforms`) and returns one output row per piece
+    (:data:`OUT_COLUMNS`). ``tolerance`` scales the local error bounds (smaller is tighter);
+    ``max_step`` and ``min_step`` bound the ladder.
+    """
+
+    def __init__(self, plant, friction, tolerance=1.0, max_step=100e-6, min_step=2e-10):
+        """Set up matrices for ``plant`` (a ModalPlant) and ``friction`` (a Friction)."""
+        if not (np.isfinite(tolerance) and tolerance > 0.0):
+            raise ValueError("tolerance must be a finite number > 0")
+        if not (0.0 < min_step < max_step):
+            raise ValueError("need 0 < min_step < max_step")
+        self.plant, self.friction = plant, friction
+        self.tolerance, self.max_step, self.min_step = tolerance, max_step, min_step
+        self.params = friction.params(plant.normal_force)
+        x_a, v_a, x_s, v_s, vrel = plant.rows()
+        self._rows = (vrel, x_a, v_a)
+        n = plant.n_modes
+        self._ixs, self._ivs = 2 * n, 2 * n + 1
+        self._fy, self._fv = plant.stick_force_rows()
+        # Error bounds on the estimate of each sliding step (one step against two halves):
+        # the slider's velocity 1e-5 m/s and position 1e-10 m; calibrated against the
+        # Radau reference (benchmarks/accuracy.py): about 0.03 % on the paper's step.
+        self._tol = np.array([1e-10 * tolerance, 1e-5 * tolerance, 0.0, plant.slider_mass])
+        # free vibration of the lightly damped modes limits the step while sliding
+        oscillatory = plant.zeta < 0.5
+        self._ring_w = np.where(oscillatory, plant.omega, 0.0)
+        self._ring_step = (2.0 * np.pi / plant.omega[oscillatory].max() / 8.0
+                           if oscillatory.any() else max_step)
+        self._ladders = {}
+        self._ladder_keys = []
+        self._stack = None
+        self.counters = np.zeros(len(COUNTERS), dtype=np.int64)
+        self.reset()
+
+    # ladders are keyed by piece duration
+    def _ladder_index(self, duration):
+        key = float(duration)
+        if key not in self._ladders:
+            if not (np.isfinite(key) and key > 0.0):
+                raise ValueError(f"piece duration {duration!r} must be finite and > 0")
+            m = max(0, int(math.ceil(math.log2(key / self.max_step) - 1e-12)))
+            h0 = key / 2.0 ** m
+            levels = max(1, int(math.ceil(math.log2(h0 / self.min_step))) + 1)
+            cap = min(levels - 1, max(0, int(math.ceil(math.log2(h0 / self._ring_step)))))
+            self._ladders[key] = (len(self._ladder_keys), m, Ladder(self.plant, h0, levels), cap)
+            self._ladder_keys.append(key)
+            self._stack = None
+        return self._ladders[key][0]
+
+    def _stacked(self):
+        if self._stack is None:
+            entries = [self._ladders[k] for k in self._ladder_keys]
+            lmax = max(e[2].levels for e in entries)
+            d = self.plant.state_size()
+            nl = len(entries)
+            phi = np.zeros((nl, lmax, 2, d, d))
+            gv = np.zeros((nl, lmax, 2, d, 4))
+            gf = np.zeros((nl, lmax, d, 2))
+            for i, (_, _, lad, _) in enumerate(entries):
+                phi[i, :lad.levels] = lad.phi
+                gv[i, :lad.levels] = lad.gv
+                gf[i, :lad.levels] = lad.gf
+            self._stack = (np.array([e[1] for e in entries], dtype=np.int64),
+                           np.array([e[2].levels for e in entries], dtype=np.int64),
+                           np.array([e[2].h0 for e in entries]),
+                           np.array([e[3] for e in entries], dtype=np.int64), phi, gv, gf)
+        return self._stack
+
+    def reset(self):
+        """Back to rest at zero: everything zero, stuck (ideal laws) or unloaded bristles."""
+        self.y = np.zeros(self.plant.state_size())
+        smooth = self.params[0] == LUGRE
+        self.state = np.array([0.0, 0.0, 0.0, 0.0,
+                               MODE_SMOOTH if smooth else MODE_STICK, 0.0, -np.inf])
+        self.counters[:] = 0
+
+    @property
+    def time(self) -> float:
+        """Plant time (s)."""
+        return float(self.state[0])
+
+    @property
+    def stuck(self) -> bool:
+        """Whether the contact sticks now (for LuGre: |v| below the stick velocity)."""
+        if self.state[4] == MODE_SMOOTH:
+            return abs(float(self._rows[0] @ self.y)) < self.friction.stick_velocity
+        return self.state[4] == MODE_STICK
+
+    def snapshot(self) -> dict:
+        """The observable state: positions (m), velocities (m/s), friction force (N)."""
+        vrel, x_a, v_a = self._rows
+        return {"t": self.time, "x_s": float(self.y[self._ixs]),
+                "v_s": float(self.y[self._ivs]), "x_a": float(x_a @ self.y),
+                "v_a": float(v_a @ self.y), "F": float(self.state[2]), "stuck": self.stuck}
+
+    def prepare(self, pieces):
+        """Build the step matrices for these pieces' durations (otherwise done lazily)."""
+        for duration in np.unique(np.asarray(pieces, dtype=float)[:, 0]):
+            self._ladder_index(duration)
+        self._stacked()
+
+    def advance(self, pieces, trace_capacity=0, trace_dt=0.0):
+        """Integrate through ``pieces`` (rows of 7). Returns (out rows, trace rows)."""
+        pieces = np.ascontiguousarray(pieces, dtype=float)
+        if pieces.ndim != 2 or pieces.shape[1] != 7:
+            raise ValueError("pieces must be an array of shape (n, 7)")
+        if not np.all(np.isfinite(pieces)):
+            raise ValueError("pieces must be finite")
+        durations, inverse = np.unique(pieces[:, 0], return_inverse=True)
+        lookup = np.array([self._ladder_index(dur) for dur in durations], dtype=np.int64)
+        idx = lookup[inverse.ravel()]
+        lad_m, lad_levels, lad_h0, lad_cap, phi, gv, gf = self._stacked()
+        out = np.zeros((pieces.shape[0], len(OUT_COLUMNS)))
+        trace = np.zeros((int(trace_capacity), len(TRACE_COLUMNS)))
+        self.state[5] = 0.0
+        vrel, x_a, v_a = self._rows
+        n = _run(self.y, self.state, self.counters, pieces, idx, lad_m, lad_levels, lad_h0,
+                 lad_cap, phi, gv, gf, vrel, x_a, v_a, self._ixs, self._ivs, self._fy,
+                 self._fv, self.params, self._tol, self._ring_w,
+                 2.0 * self.plant.zeta / self.plant.omega, self.plant.contact_gain,
+                 self.plant.voltage_gain, out, trace, float(trace_dt))
+        return out, trace[:n]

@@ -1,0 +1,192 @@
+"""Independent reference solutions with scipy's ``solve_ivp``, for tests and benchmarks.
+
+The same equations as the compiled integrator, written the plain way and integrated
+piecewise over rise, drop and delay (the drive's derivative jumps there):
+
+- LuGre: one smooth stiff ODE in ``[q, q', x_s, x_s', z]``, Radau (or LSODA) with tight
+  tolerances and an analytic Jacobian of the linear part;
+- ideal-stick laws: a hybrid system integrated with DOP853 between events: sliding until
+  the relative velocity reaches zero (or the Karnopp band), sticking until the contact
+  force reaches ``F_s``; the stuck system is the modal plant with the slider's mass added at
+  the contact.
+
+This is slow by design (it is the baseline the benchmarks compare against).
+"""
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .friction import MODEL_ID
+
+
+def _pieces_with_times(pieces):
+    starts = np.concatenate(([0.0], np.cumsum(pieces[:, 0])[:-1]))
+    return starts
+
+
+def _piece_voltage(row, s):
+    return (row[1] + row[2] * s + row[3] * s ** 2 + row[4] * s ** 3
+            + (row[5] * np.exp(row[6] * s) if row[5] != 0.0 else 0.0))
+
+
+class Reference:
+    """Reference integration of ``plant`` with ``friction`` (see module docstring)."""
+
+    def __init__(self, plant, friction, rtol=1e-9, method=None):
+        """``rtol`` as passed to solve_ivp; ``method`` defaults to Radau (LuGre) / DOP853."""
+        self.plant, self.friction, self.rtol = plant, friction, rtol
+        self.params = friction.params(plant.normal_force)
+        self.lugre = self.params[0] == MODEL_ID["lugre"]
+        self.method = method or ("Radau" if self.lugre else "DOP853")
+        self.a_slip, self.bv, self.bf = plant.slip_system()
+        self.a_stick, self.bv_stick = plant.stick_system()
+        self.f_y, self.f_v = plant.stick_force_rows()
+        _, _, _, _, self.c = plant.rows()
+        self.x_a_row = plant.rows()[0]
+        n = plant.n_modes
+        self.ixs, self.ivs = 2 * n, 2 * n + 1
+        # absolute tolerances: displacement-like 1e-15 m, velocity-like 1e-11 m/s
+        scale_q = 1.0 / np.max(plant.contact_gain)
+        d = plant.state_size()
+        atol = np.empty(d + (1 if self.lugre else 0))
+        atol[:n] = 1e-16 * scale_q
+        atol[n:2 * n] = 1e-12 * scale_q
+        atol[2 * n] = 1e-16
+        atol[2 * n + 1] = 1e-12
+        if self.lugre:
+            atol[-1] = 1e-6 * friction.presliding_distance(plant.normal_force)
+        self.atol = atol
+        self.events = 0
+
+    # -- LuGre --------------------------------------------------------------------------
+    def _lugre_jac(self):
+        p, a, bf, c = self.params, self.a_slip, self.bf, self.c
+        f_c, f_s, v_s, delta, k_v, s0, s1 = p[1], p[2], p[3], p[4], p[5], p[7], p[8]
+        d = a.shape[0]
+
+        def jac(s, x):
+            y, z = x[:d], x[d]
+            v = c @ y
+            speed = abs(v)
+            ex = np.exp(-(speed / v_s) ** delta)
+            g = f_c + (f_s - f_c) * ex
+            dg = 0.0
+            if speed > 0.0:
+                dg = -(f_s - f_c) * ex * delta * (speed / v_s) ** delta / speed
+            dzd_dz = -s0 * speed / g
+            dratio = (1.0 / g - speed * dg / g ** 2) * np.sign(v)
+            dzd_dv = 1.0 - s0 * z * dratio
+            df_dz = s0 + s1 * dzd_dz
+            df_dv = s1 * dzd_dv + k_v
+            out = np.zeros((d + 1, d + 1))
+            out[:d, :d] = a + np.outer(bf * df_dv, c)
+            out[:d, d] = bf * df_dz
+            out[d, :d] = dzd_dv * c
+            out[d, d] = dzd_dz
+            return out
+        return jac
+
+    def _lugre_rhs(self, row):
+        p, a, bv, bf, c = self.params, self.a_slip, self.bv, self.bf, self.c
+        f_c, f_s, v_s, delta, k_v, s0, s1 = p[1], p[2], p[3], p[4], p[5], p[7], p[8]
+        d = a.shape[0]
+
+        def rhs(s, x):
+            y, z = x[:d], x[d]
+            v = c @ y
+            g = f_c + (f_s - f_c) * np.exp(-(abs(v) / v_s) ** delta)
+            zd = v - s0 * abs(v) * z / g
+            force = s0 * z + s1 * zd + k_v * v
+            out = np.empty(d + 1)
+            out[:d] = a @ y + bv * _piece_voltage(row, s) + bf * force
+            out[d] = zd
+            return out
+        return rhs
+
+    # -- ideal-stick hybrid -------------------------------------------------------------
+    def _slip_force(self, v, direction):
+        p = self.params
+        f_c, f_s = p[1], p[2]
+        if p[0] in (MODEL_ID["coulomb"], MODEL_ID["karnopp"]):
+            level = f_c
+        else:
+            level = f_c + (f_s - f_c) * np.exp(-(abs(v) / p[3]) ** p[4])
+        return direction * level + p[5] * v
+
+    def _run_hybrid_piece(self, row, y, mode):
+        duration = row[0]
+        s = 0.0
+        p = self.params
+        f_s = p[2]
+        karnopp = p[0] == MODEL_ID["karnopp"]
+        while s < duration:
+            if mode == 0:
+                def rhs(t, x):
+                    return self.a_stick @ x + self.bv_stick * _piece_voltage(row, t)
+
+                armed = s + 1e-13   # an event is never taken again at its own instant
+
+                def breakaway(t, x):
+                    if t < armed:
+                        return -1.0
+                    return abs(self.f_y @ x + self.f_v * _piece_voltage(row, t)) - f_s
+                breakaway.terminal, breakaway.direction = True, 1
+                sol = solve_ivp(rhs, (s, duration), y, method=self.method, rtol=self.rtol,
+                                atol=self.atol, events=breakaway)
+                y = sol.y[:, -1].copy()
+                s = sol.t[-1]
+                if sol.status == 1:
+                    self.events += 1
+                    fa = self.f_y @ y + self.f_v * _piece_voltage(row, s)
+                    mode = 1 if fa > 0 else -1
+            else:
+                direction = float(mode)
+
+                def rhs(t, x):
+                    v = self.c @ x
+                    return (self.a_slip @ x + self.bv * _piece_voltage(row, t)
+                            + self.bf * self._slip_force(v, direction))
+
+                armed = s + 1e-13
+
+                def stop(t, x):
+                    v = self.c @ x
+                    if t < armed:
+                        return 1.0 if karnopp else direction
+                    if karnopp:
+                        return direction * v - p[6]
+                    return v
+                stop.terminal = True
+                stop.direction = -1 if (karnopp or direction > 0) else 1
+                sol = solve_ivp(rhs, (s, duration), y, method=self.method, rtol=self.rtol,
+                                atol=self.atol, events=stop)
+                y = sol.y[:, -1].copy()
+                s = sol.t[-1]
+                if sol.status == 1:
+                    self.events += 1
+                    fa = self.f_y @ y + self.f_v * _piece_voltage(row, s)
+                    # the event is located to rounding: the relative velocity is zero
+                    y[self.ivs] -= self.c @ y
+                    mode = 0 if abs(fa) <= f_s else (1 if fa > 0 else -1)
+        return y, mode
+
+    # -- driver --------------------------------------------------------------------------
+    def run(self, pieces):
+        """Integrate from rest through ``pieces``; returns x_s at the end of each piece."""
+        pieces = np.asarray(pieces, dtype=float)
+        d = self.plant.state_size()
+        x_s = np.empty(pieces.shape[0])
+        if self.lugre:
+            x = np.zeros(d + 1)
+            jac = self._lugre_jac()
+            for i, row in enumerate(pieces):
+                sol = solve_ivp(self._lugre_rhs(row), (0.0, row[0]), x, method=self.method,
+                                rtol=self.rtol, atol=self.atol, jac=jac)
+                x = sol.y[:, -1]
+                x_s[i] = x[self.ixs]
+        else:
+            y, mode = np.zeros(d), 0
+            for i, row in enumerate(pieces):
+                y, mode = self._run_hybrid_piece(row, y, mode)
+                x_s[i] = y[self.ixs]
+        return x_s

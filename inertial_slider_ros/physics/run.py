@@ -1,0 +1,150 @@
+"""Offline runs of a config: one drive for N periods, or many configurations at once.
+
+This is the API the CLI, the tests and the benchmarks share::
+
+    result = simulate(load_config("config/paper.yaml"), cycles=10)
+    result.steps_m            # one step per period (m)
+
+    results = run_many([cfg.with_shape(s) for s in SHAPES], cycles=5)   # a sweep
+"""
+
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .integrator import COUNTERS, TRACE_COLUMNS, Simulator
+
+
+@dataclass
+class RunResult:
+    """Outcome of an offline run (SI units)."""
+
+    steps_m: list
+    final_position_m: float
+    sim_time_s: float
+    wall_time_s: float
+    period_end_positions_m: list
+    counters: dict
+    shape: str = ""
+    friction: str = ""
+    trace: np.ndarray = field(default=None, repr=False)
+
+    @property
+    def mean_step_m(self) -> float:
+        """Mean step over the periods after the first (the first starts from rest)."""
+        steps = self.steps_m[1:] if len(self.steps_m) > 1 else self.steps_m
+        return float(np.mean(steps))
+
+    @property
+    def real_time_factor(self) -> float:
+        """Plant seconds per wall-clock second."""
+        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else float("inf")
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (the contract of ``inertial-slider simulate --json``)."""
+        return {
+            "steps_m": [float(s) for s in self.steps_m],
+            "mean_step_m": self.mean_step_m,
+            "final_position_m": float(self.final_position_m),
+            "sim_time_s": float(self.sim_time_s),
+            "wall_time_s": float(self.wall_time_s),
+            "real_time_factor": float(self.real_time_factor),
+            "shape": self.shape,
+            "friction": self.friction,
+            "counters": self.counters,
+        }
+
+
+def make_simulator(config) -> Simulator:
+    """The simulator of a config, at rest."""
+    return Simulator(config.build_plant(), config.friction, **config.simulator_options())
+
+
+def simulate(config, cycles=10, trace_dt=None, simulator=None) -> RunResult:
+    """Run ``cycles`` periods of the config's drive from rest.
+
+    ``trace_dt`` (s) records a trace of (t, x_s, x_a, V, F, v) about every trace_dt.
+    ``wall_time_s`` counts the integration only: the step matrices are built and the
+    compiled kernel is loaded before the clock starts.
+    """
+    if int(cycles) < 1:
+        raise ValueError("cycles must be >= 1")
+    sim = simulator or make_simulator(config)
+    wf = config.waveform
+    pieces = wf.pieces(int(cycles))
+    sim.prepare(pieces)                     # step matrices: set-up, not run time
+    sim.advance(np.array([[wf.delay_time or wf.drop_time, 0, 0, 0, 0, 0, 0.0]]))
+    sim.reset()                             # ... and the compiled kernel loaded
+    capacity = 0
+    if trace_dt:
+        capacity = int(wf.period * cycles / trace_dt * 1.2) + 16 * int(cycles) + 1000
+    start = time.perf_counter()
+    out, trace = sim.advance(pieces, trace_capacity=capacity, trace_dt=trace_dt or 0.0)
+    wall = time.perf_counter() - start
+    per = wf.pieces_per_period
+    ends = out[per - 1::per, 1]
+    steps = np.diff(np.concatenate(([0.0], ends)))
+    return RunResult(steps_m=steps.tolist(), final_position_m=float(ends[-1]),
+                     sim_time_s=float(out[-1, 0]), wall_time_s=wall,
+                     period_end_positions_m=ends.tolist(),
+                     counters=dict(zip(COUNTERS, (int(c) for c in sim.counters))),
+                     shape=wf.shape, friction=config.friction.model,
+                     trace=trace if trace_dt else None)
+
+
+def _run_one(args):
+    config, cycles = args
+    return simulate(config, cycles)
+
+
+class Progress:
+    """A one-line progress bar on stderr (silent when stderr is not a terminal or quiet)."""
+
+    def __init__(self, total, label, enabled=None):
+        """Start a bar of ``total`` items."""
+        self.total, self.label, self.done = total, label, 0
+        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self.start = time.perf_counter()
+
+    def update(self, n=1):
+        """Advance by n items and redraw."""
+        self.done += n
+        if not self.enabled:
+            return
+        frac = self.done / max(self.total, 1)
+        bar = "#" * int(30 * frac)
+        elapsed = time.perf_counter() - self.start
+        sys.stderr.write(f"\r{self.label} [{bar:<30}] {self.done}/{self.total} "
+                         f"{elapsed:5.1f} s")
+        if self.done >= self.total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def run_many(configs, cycles=5, workers=None, progress=None):
+    """Run many configurations (a sweep), in parallel processes when workers > 1.
+
+    Results come back in the order of ``configs``; the numbers are those of
+    :func:`simulate` on each config, whatever the number of workers.
+    """
+    configs = list(configs)
+    workers = workers or min(len(configs), os.cpu_count() or 1)
+    bar = Progress(len(configs), progress or "running", enabled=None if progress else False)
+    results = []
+    if workers <= 1 or len(configs) <= 1:
+        for cfg in configs:
+            results.append(simulate(cfg, cycles))
+            bar.update()
+        return results
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for res in pool.map(_run_one, [(cfg, cycles) for cfg in configs]):
+            results.append(res)
+            bar.update()
+    return results
+
+
+__all__ = ["RunResult", "simulate", "run_many", "make_simulator", "TRACE_COLUMNS"]
