@@ -1,18 +1,106 @@
-"""``make demo``: the paper's Fig. 14 comparison offline (the ROS demo replaces it)."""
+"""``make demo``: both nodes as real processes over DDS, the paper's exponential drive.
 
+Starts ``slider_sim`` and ``waveform_generator`` with their defaults, records
+``slider/joint_states`` from this (third) process for a few seconds, stops both with
+SIGINT, prints the step table over topics beside the offline core's result for the same
+config and drive, and writes ``out/demo.png`` (slider and plate position against time).
+"""
+
+import argparse
 import os
+import random
 import sys
 
-from .cli import main
+import numpy as np
+
+from .physics.config import default_config_path, load_config
+from .physics.run import Progress, simulate
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def run():
-    """Print the step table of the four shapes on config/paper.yaml and plot it."""
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    os.makedirs(os.path.join(root, "out"), exist_ok=True)
-    return main(["compare", os.path.join(root, "config", "paper.yaml"),
-                 "--plot", os.path.join(root, "out", "compare.png")])
+def plot(path, data, title):
+    """Slider and plate position against time: the whole run and a zoom on two periods."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    t = data[:, 0] - data[0, 0]
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6))
+    ax1.plot(t, data[:, 1] * 1e6, label="slider (slider/joint_states)")
+    ax1.plot(t, data[:, 2] * 1e6, label="plate", lw=0.7)
+    ax1.set_ylabel("position (um)")
+    ax1.set_xlabel("plant time (s)")
+    ax1.legend(loc="upper left")
+    ax1.set_title(title, fontsize=10)
+    zoom = (t > t[-1] - 0.032)
+    ax2.plot(t[zoom] * 1e3, (data[zoom, 1] - data[zoom, 1][0]) * 1e9, ".-", ms=2,
+             label="slider")
+    ax2.plot(t[zoom] * 1e3, data[zoom, 2] * 1e9, ".-", ms=2, lw=0.7, label="plate")
+    ax2.set_xlabel("plant time (ms)")
+    ax2.set_ylabel("position (nm)")
+    ax2.legend(loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None):
+    """Run the demo; exit status 0 when the topic result agrees with the offline one."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=8.0, help="recording length")
+    parser.add_argument("--warmup", type=float, default=1.5,
+                        help="plant seconds left out at the start (stream settling)")
+    parser.add_argument("--plot", default=os.path.join(ROOT, "out", "demo.png"))
+    args = parser.parse_args(argv)
+    from .experiment import run_topic_experiment
+
+    config_path = default_config_path()
+    config = load_config(config_path)
+    domain = random.randint(100, 199)
+    print(f"demo: slider_sim + waveform_generator on ROS_DOMAIN_ID={domain} (localhost), "
+          f"{config_path}, {config.waveform.shape} drive, recording {args.seconds:g} s")
+    bar = Progress(100, "recording", enabled=sys.stdout.isatty())
+    state = {"done": 0}
+
+    def progress(frac):
+        now = int(frac * 100)
+        if now > state["done"]:
+            bar.update(now - state["done"])
+            state["done"] = now
+
+    log_dir = os.path.join(ROOT, "out")
+    os.makedirs(log_dir, exist_ok=True)
+    recording, stopped = run_topic_experiment(args.seconds + args.warmup, domain,
+                                              log_dir=log_dir, progress=progress)
+    data = recording.array()
+    steps = recording.steps(skip_s=args.warmup)
+    if steps.size < 3:
+        print(f"demo: only {len(data)} joint states and {steps.size} steps recorded; "
+              f"see {log_dir}/slider_sim.log", file=sys.stderr)
+        return 1
+    offline = simulate(config, max(3, min(int(steps.size) + 1, 40)))
+    diag = recording.last_diagnostics()
+    topic_mean = float(np.mean(steps))
+    rel = topic_mean / offline.mean_step_m - 1.0
+    wall = data[-1, 5] - data[0, 5]
+    plant = data[-1, 0] - data[0, 0]
+    print("")
+    print(f"{'':28s} {'over topics':>14s} {'offline core':>14s}")
+    print(f"{'periods':28s} {steps.size:14d} {len(offline.steps_m):14d}")
+    print(f"{'mean step (nm)':28s} {topic_mean * 1e9:14.4f} {offline.mean_step_m * 1e9:14.4f}")
+    print(f"{'min / max step (nm)':28s} {steps.min() * 1e9:6.2f} / {steps.max() * 1e9:6.2f}")
+    print(f"{'difference':28s} {rel * 100:13.4f} %")
+    print(f"{'plant time / wall time':28s} {plant / wall:14.4f}")
+    print(f"{'late updates':28s} {diag.get('late_updates', '?'):>14s}")
+    print(f"{'stream underruns':28s} {diag.get('underruns', '?'):>14s}")
+    names = ("slider_sim", "waveform_generator")
+    for name, (code, secs) in zip(names, stopped):
+        print(f"{name + ' stop (SIGINT)':28s} {'exit %d in %.2f s' % (code, secs):>14s}")
+    plot(args.plot, data, f"{config.waveform.shape} drive over DDS: mean step "
+         f"{topic_mean * 1e9:.2f} nm ({rel * 100:+.3f} % vs offline)")
+    print(f"plot: {args.plot}")
+    return 0 if abs(rel) < 0.01 else 1
 
 
 if __name__ == "__main__":
-    sys.exit(run())
+    sys.exit(main())

@@ -18,7 +18,6 @@ from collections import deque
 
 import numpy as np
 
-from .waveforms import piecewise_linear
 
 COUNT_NAMES = ("rejected_chunks", "empty_chunks", "oversized_chunks", "rejected_setpoints",
                "clipped_samples", "overflow_samples", "underruns", "held_samples")
@@ -27,7 +26,7 @@ COUNT_NAMES = ("rejected_chunks", "empty_chunks", "oversized_chunks", "rejected_
 class VoltageSource:
     """Sample-by-sample drive voltage from a stream and a slew-limited set-point."""
 
-    def __init__(self, sample_rate, max_voltage, slew_rate=1e8, latency=5e-3,
+    def __init__(self, sample_rate, max_voltage, slew_rate=1e8, latency=20e-3,
                  underrun="hold", max_chunk=None, max_buffer_s=2.0):
         """``sample_rate`` Hz, ``max_voltage`` V, ``slew_rate`` V/s, ``latency`` s."""
         if not (math.isfinite(sample_rate) and sample_rate > 0):
@@ -162,10 +161,49 @@ class VoltageSource:
         out = self._take_stream(n) if self.mode == "stream" else self._take_setpoint(n)
         return out
 
-    def pieces(self, n):
-        """The next n samples as linear pieces for the integrator (continuous with the last)."""
+    def pieces(self, n, merge_tolerance=1e-6):
+        """The next n samples as linear pieces for the integrator (continuous with the last).
+
+        Runs of samples that lie on one straight line to within ``merge_tolerance`` volts
+        (the delay's zeros, a linear rise, a held set-point) become one longer piece: the
+        same input to 1e-6 V (6e-16 m of stroke), at a fraction of the integration cost.
+        """
         samples = self.take(n)
-        rows = piecewise_linear(samples, 1.0 / self.sample_rate, self.output)
+        rows = merge_collinear(samples, 1.0 / self.sample_rate, self.output, merge_tolerance)
         if samples.size:
             self.output = float(samples[-1])
         return rows
+
+
+def merge_collinear(samples, dt, start_value, tolerance):
+    """Linear pieces through the samples, merged on power-of-two blocks where collinear.
+
+    A block of m intervals is merged when its interior kinks (second differences d2)
+    keep every sample within ``tolerance`` of the chord: the deviation at a sample is a
+    sum of kinks weighted by the discrete Green's function, at most (m/4) sum |d2|.
+    Piece lengths are 2^k sample intervals, so the integrator needs few step ladders.
+    """
+    values = np.concatenate(([start_value], np.asarray(samples, dtype=float)))
+    n = values.size - 1
+    # kink_sum[j] = sum of |d2| at interior points 1..j
+    kinks = np.zeros(n + 1)
+    if n >= 2:
+        kinks[1:n] = np.cumsum(np.abs(values[2:] - 2.0 * values[1:-1] + values[:-2]))
+    rows = []
+    stack = []
+    begin = 0
+    while begin < n:
+        size = 1 << ((n - begin).bit_length() - 1)
+        stack.append((begin, size))
+        begin += size
+    stack.reverse()
+    while stack:
+        i, m = stack.pop()
+        if m > 1 and 0.25 * m * (kinks[i + m - 1] - kinks[i]) > tolerance:
+            half = m // 2
+            stack.append((i + half, m - half))
+            stack.append((i, half))
+            continue
+        v0, v1 = values[i], values[i + m]
+        rows.append((m * dt, v0, (v1 - v0) / (m * dt), 0.0, 0.0, 0.0, 0.0))
+    return np.array(rows).reshape(-1, 7)

@@ -1,0 +1,265 @@
+"""``slider_sim``: the plant in real time over ROS 2 topics.
+
+Subscribes ``piezo/voltage_waveform`` (std_msgs/Float64MultiArray, a sample stream at
+``sample_rate``) and ``piezo/voltage`` (std_msgs/Float64, a held set-point); publishes
+``slider/joint_states`` (sensor_msgs/JointState, names ``slider`` and ``piezo``) at
+``publish_rate``, ``/diagnostics`` and, with ``publish_clock``, ``/clock``. Service
+``slider/reset`` (std_srvs/Trigger). All physics is the core's
+(:class:`~inertial_slider_ros.physics.integrator.Simulator` and
+:class:`~inertial_slider_ros.physics.drive.VoltageSource`); this node only keeps the
+plant in lock-step with the clock and translates messages.
+"""
+
+import array
+import math
+import time
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray
+from std_srvs.srv import Trigger
+
+from ..physics.config import DEFAULT_MAX_VOLTAGE, default_config_path, load_config
+from ..physics.drive import COUNT_NAMES, VoltageSource
+from ..physics.run import make_simulator
+from .common import (COMMAND_QOS, STATE_QOS, ParameterSpec, Throttle, declare_all,
+                     spin_node, validate_updates)
+
+#: Default stream rate: 250 kHz puts the paper's 4 us drop on exactly one sample interval.
+DEFAULT_SAMPLE_RATE = 250000.0
+
+
+def parameter_specs():
+    """The node's parameters (name -> spec)."""
+    return {
+        "config_file": ParameterSpec(default_config_path(), "device and drive YAML",
+                                     read_only=True),
+        "sample_rate": ParameterSpec(DEFAULT_SAMPLE_RATE, "rate of the voltage stream (Hz), "
+                                     "shared with waveform_generator", 1e3, 1e7,
+                                     read_only=True),
+        "publish_rate": ParameterSpec(1000.0, "joint state rate (Hz of plant time)", 1.0,
+                                      20000.0),
+        "latency": ParameterSpec(20e-3, "jitter buffer: delay before a new stream burst "
+                                 "plays (s)", 0.0, 1.0),
+        "underrun": ParameterSpec("hold", "what the amplifier outputs when the stream runs "
+                                  "dry", choices=("hold", "zero")),
+        "slew_rate": ParameterSpec(1e8, "amplifier slew rate for set-points (V/s)", 1.0,
+                                   1e12),
+        "max_voltage": ParameterSpec(-1.0, "plate voltage limit (V); beyond it commands are "
+                                     "clipped; -1 takes the config's (default 450 V)",
+                                     -1.0, 5000.0),
+        "time_scale": ParameterSpec(1.0, "plant seconds per wall-clock second (1 = real "
+                                    "time)", 0.01, 1000.0),
+        "publish_clock": ParameterSpec(False, "publish /clock with plant time (for runs "
+                                       "faster than real time)", read_only=True),
+        "diagnostics_rate": ParameterSpec(2.0, "/diagnostics rate (Hz)", 0.1, 100.0),
+    }
+
+
+class SliderSim(Node):
+    """The simulated positioner."""
+
+    def __init__(self, **kwargs):
+        """Declare parameters, load the plant, start the timers."""
+        super().__init__("slider_sim", **kwargs)
+        self.specs = parameter_specs()
+        self.values = declare_all(self, self.specs)
+        self.config = load_config(self.values["config_file"])
+        self.sim = make_simulator(self.config)
+        fs = self.values["sample_rate"]
+        max_v = self.values["max_voltage"]
+        if max_v < 0:
+            max_v = self.config.max_voltage or DEFAULT_MAX_VOLTAGE
+        self.source = VoltageSource(fs, max_v, self.values["slew_rate"],
+                                    self.values["latency"], self.values["underrun"])
+        one_sample = [[1.0 / fs, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]
+        self.sim.prepare(one_sample)            # step matrices for the sample interval
+        self.sim.advance(one_sample)            # load the compiled kernel before the clock
+        self.sim.reset()
+        self.throttle = Throttle(1.0)
+        self.rejected_params = 0
+        self.late_updates = 0
+        self.pub_state = self.create_publisher(JointState, "slider/joint_states", STATE_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_clock = (self.create_publisher(Clock, "/clock", 10)
+                          if self.values["publish_clock"] else None)
+        self.create_subscription(Float64MultiArray, "piezo/voltage_waveform",
+                                 self.on_waveform, COMMAND_QOS)
+        self.create_subscription(Float64, "piezo/voltage", self.on_setpoint, COMMAND_QOS)
+        self.create_service(Trigger, "slider/reset", self.on_reset)
+        self.add_on_set_parameters_callback(self.on_parameters)
+        self._restart_clock()
+        self.timer = self.create_timer(1.0 / self.values["publish_rate"], self.on_tick)
+        self.diag_timer = self.create_timer(1.0 / self.values["diagnostics_rate"],
+                                            self.on_diagnostics)
+        self.get_logger().info(
+            f"simulating {self.values['config_file']} ({self.config.actuator['model']} plant, "
+            f"{self.config.friction.model} friction), stream at {fs:g} Hz")
+
+    # -- time keeping -------------------------------------------------------------------
+    def _wall(self):
+        if self.get_parameter("use_sim_time").value and self.pub_clock is None:
+            return self.get_clock().now().nanoseconds * 1e-9
+        return time.monotonic()
+
+    def _restart_clock(self):
+        self.samples_done = 0                    # samples integrated since the (re)start
+        self.next_publish = 0                    # index of the next published instant
+        self.wall0 = self._wall()
+        self.stamp0 = 0 if self.pub_clock else self.get_clock().now().nanoseconds
+        self.window = (self.wall0, 0.0)          # (wall, plant time) at the last diagnostics
+        self.rtf = 1.0
+
+    def plant_time(self):
+        """Plant time since the last (re)start (s)."""
+        return self.samples_done / self.source.sample_rate
+
+    # -- callbacks ------------------------------------------------------------------------
+    def _refused(self, kind, reason):
+        if self.throttle.ready(kind):
+            self.get_logger().warn(f"refused {kind}: {reason} (counted in /diagnostics; "
+                                   "further ones logged at most once a second)")
+
+    def on_waveform(self, msg):
+        """Queue a chunk of the stream; refuse malformed ones."""
+        layout = msg.layout.dim
+        if layout and layout[0].size not in (0, len(msg.data)):
+            self.source.counts["rejected_chunks"] += 1
+            self._refused("waveform chunk", "layout size does not match the data length")
+            return
+        reason = self.source.push_chunk(msg.data)
+        if reason:
+            self._refused("waveform chunk", reason)
+
+    def on_setpoint(self, msg):
+        """Hold a voltage set-point."""
+        reason = self.source.set_setpoint(msg.data)
+        if reason:
+            self._refused("voltage set-point", reason)
+
+    def on_reset(self, request, response):
+        """Put the plant back at rest at zero."""
+        self.sim.reset()
+        self.source.reset()
+        self._restart_clock()
+        response.success = True
+        response.message = "plant at rest at zero"
+        self.get_logger().info("reset: plant at rest at zero")
+        return response
+
+    def on_parameters(self, params):
+        """Validate run-time parameter changes; apply only after success."""
+        result, accepted = validate_updates(self.specs, params)
+        if not result.successful:
+            self.rejected_params += 1
+            self.get_logger().warn(f"parameter update refused: {result.reason}")
+            return result
+        self.values.update(accepted)
+        src = self.source
+        for name in ("latency", "underrun", "slew_rate"):
+            if name in accepted:
+                setattr(src, name, accepted[name])
+        if "max_voltage" in accepted and accepted["max_voltage"] > 0:
+            src.max_voltage = accepted["max_voltage"]
+        if "time_scale" in accepted:
+            self.wall0 = self._wall() - self.plant_time() / accepted["time_scale"]
+        if "publish_rate" in accepted:
+            self.timer.cancel()
+            self.destroy_timer(self.timer)
+            self.next_publish = math.ceil(self.plant_time() * accepted["publish_rate"])
+            self.timer = self.create_timer(1.0 / accepted["publish_rate"], self.on_tick)
+        if "diagnostics_rate" in accepted:
+            self.diag_timer.cancel()
+            self.destroy_timer(self.diag_timer)
+            self.diag_timer = self.create_timer(1.0 / accepted["diagnostics_rate"],
+                                                self.on_diagnostics)
+        return result
+
+    def on_tick(self):
+        """Advance the plant to the clock and publish the state at each publish instant."""
+        fs = self.source.sample_rate
+        rate = self.values["publish_rate"]
+        target = (self._wall() - self.wall0) * self.values["time_scale"]
+        published = 0
+        while (self.next_publish / rate) <= target and published < 50:
+            t_pub = self.next_publish / rate
+            n = int(round(t_pub * fs)) - self.samples_done
+            if n > 0:
+                self.sim.advance(self.source.pieces(n))
+                self.samples_done += n
+            self._publish_state()
+            self.next_publish += 1
+            published += 1
+        if published > 2:
+            self.late_updates += 1      # the tick came more than one period late
+        if published == 50 and (self.next_publish / rate) <= target:
+            # far behind (stalled process): resynchronise rather than run away
+            self.wall0 = self._wall() - self.plant_time() / self.values["time_scale"]
+        if self.pub_clock is not None and published:
+            self.pub_clock.publish(Clock(clock=self._stamp(self.plant_time())))
+
+    def _stamp(self, plant_t):
+        ns = self.stamp0 + int(round(plant_t * 1e9))
+        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+    def _publish_state(self):
+        snap = self.sim.snapshot()
+        msg = JointState()
+        msg.header.stamp = self._stamp(self.plant_time())
+        msg.header.frame_id = "slider_base"
+        msg.name = ["slider", "piezo"]
+        msg.position = array.array("d", (snap["x_s"], snap["x_a"]))
+        msg.velocity = array.array("d", (snap["v_s"], snap["v_a"]))
+        msg.effort = array.array("d", (-snap["F"], snap["F"]))
+        self.pub_state.publish(msg)
+
+    def on_diagnostics(self):
+        """Publish real-time factor, late updates, underruns, stick/slip, rejected inputs."""
+        wall, plant = self._wall(), self.plant_time()
+        w0, p0 = self.window
+        if wall > w0:
+            self.rtf = (plant - p0) / (wall - w0)
+        self.window = (wall, plant)
+        snap = self.sim.snapshot()
+        counts = self.source.counts
+        rejected = sum(counts[k] for k in ("rejected_chunks", "empty_chunks",
+                                           "oversized_chunks", "rejected_setpoints"))
+        values = {
+            "real_time_factor": f"{self.rtf:.4f}",
+            "plant_time_s": f"{plant:.6f}",
+            "late_updates": str(self.late_updates),
+            "state": "stick" if snap["stuck"] else "slip",
+            "slider_position_m": f"{snap['x_s']:.6e}",
+            "voltage_V": f"{self.source.output:.3f}",
+            "input_mode": self.source.mode,
+            "buffered_s": f"{self.source.buffered_seconds:.6f}",
+            "rejected_inputs": str(rejected),
+            "rejected_parameters": str(self.rejected_params),
+        }
+        values.update({k: str(counts[k]) for k in COUNT_NAMES})
+        values.update({f"integrator_{k}": str(v) for k, v in
+                       zip(("accepted_steps", "rejected_steps"), self.sim.counters[:2])})
+        level = DiagnosticStatus.OK
+        message = "running"
+        if abs(self.rtf - self.values["time_scale"]) > 0.05 * self.values["time_scale"]:
+            level, message = DiagnosticStatus.WARN, "plant time does not keep pace"
+        elif rejected or counts["clipped_samples"] or counts["underruns"]:
+            level, message = DiagnosticStatus.WARN, "inputs refused, clipped or late"
+        status = DiagnosticStatus(level=level, name="slider_sim: plant", message=message,
+                                  hardware_id="inertial_slider_sim")
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(arr)
+
+
+def main(args=None):
+    """Console entry point (``ros2 run inertial_slider_ros slider_sim``)."""
+    return spin_node(SliderSim, args)
+
+
+if __name__ == "__main__":
+    main()

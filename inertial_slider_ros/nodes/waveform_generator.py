@@ -1,0 +1,189 @@
+"""``waveform_generator``: streams the paper's drives to ``piezo/voltage_waveform``.
+
+Samples at ``sample_rate`` (shared with slider_sim), in chunks, kept ``lead_time`` ahead
+of the clock so that the simulator's jitter buffer never runs dry. Continuous by default;
+a message on ``waveform/steps`` (std_msgs/Int64) runs that many periods, the sign giving
+the direction, then the stream stops. Waveform parameters may change at run time; a
+change takes effect at the next period boundary.
+"""
+
+import array
+import math
+import time
+
+import numpy as np
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray, Int64, MultiArrayDimension
+
+from ..physics.waveforms import SHAPES, Waveform
+from .common import COMMAND_QOS, ParameterSpec, declare_all, spin_node, validate_updates
+from .slider_sim import DEFAULT_SAMPLE_RATE
+
+WAVEFORM_KEYS = ("shape", "amplitude", "rise_time", "drop_time", "delay_time", "direction")
+
+
+def parameter_specs():
+    """The node's parameters (name -> spec)."""
+    return {
+        "shape": ParameterSpec("exponential", "rise shape of eq. 7", choices=SHAPES),
+        "amplitude": ParameterSpec(300.0, "V0 (V)", 0.0, 5000.0),
+        "rise_time": ParameterSpec(12e-3, "t_r (s)", 1e-6, 10.0),
+        "drop_time": ParameterSpec(4e-6, "t_d (s)", 1e-7, 10.0),
+        "delay_time": ParameterSpec(3e-3, "t_D (s)", 0.0, 10.0),
+        "direction": ParameterSpec(1, "+1 forward, -1 reverse", -1, 1),
+        "sample_rate": ParameterSpec(DEFAULT_SAMPLE_RATE, "stream rate (Hz), shared with "
+                                     "slider_sim", 1e3, 1e7, read_only=True),
+        "chunk_time": ParameterSpec(5e-3, "length of one published chunk (s)", 1e-5, 0.5),
+        "lead_time": ParameterSpec(50e-3, "how far the stream runs ahead of the clock (s)",
+                                   1e-3, 2.0),
+        "continuous": ParameterSpec(True, "stream periods without end (false: only what "
+                                    "waveform/steps asks for)"),
+    }
+
+
+class PeriodStream:
+    """Samples of a periodic drive, one period at a time; no ROS in here.
+
+    Sample k of a period is the voltage at (k+1)/sample_rate after the period's start, so
+    that a receiver interpolating from the previous sample plays the waveform exactly.
+    """
+
+    def __init__(self, sample_rate):
+        """Start idle with no period queued."""
+        self.sample_rate = sample_rate
+        self.pending = []           # samples not yet sent
+        self.periods_left = 0       # counted mode: periods still to generate
+        self.direction = 1
+
+    def period_samples(self, waveform):
+        """One period's samples for the waveform."""
+        n = int(round(waveform.period * self.sample_rate))
+        return waveform.voltage(np.arange(1, n + 1) / self.sample_rate)
+
+    def take(self, n, waveform_factory, continuous):
+        """Up to n samples; new periods are built with the waveform current at their start."""
+        out = []
+        have = 0
+        while have < n:
+            if not self.pending:
+                if continuous:
+                    wf = waveform_factory(None)
+                elif self.periods_left > 0:
+                    wf = waveform_factory(self.direction)
+                    self.periods_left -= 1
+                else:
+                    break
+                self.pending = [self.period_samples(wf)]
+            chunk = self.pending[0]
+            k = min(n - have, chunk.size)
+            out.append(chunk[:k])
+            have += k
+            rest = chunk[k:]
+            self.pending = [rest] if rest.size else []
+        return np.concatenate(out) if out else np.empty(0)
+
+
+class WaveformGenerator(Node):
+    """Publishes the drive as a contiguous sample stream."""
+
+    def __init__(self, **kwargs):
+        """Declare parameters and start streaming."""
+        super().__init__("waveform_generator", **kwargs)
+        self.specs = parameter_specs()
+        self.values = declare_all(self, self.specs)
+        self.waveform = self._waveform_from(self.values)
+        self.stream = PeriodStream(self.values["sample_rate"])
+        self.pub = self.create_publisher(Float64MultiArray, "piezo/voltage_waveform",
+                                         COMMAND_QOS)
+        self.create_subscription(Int64, "waveform/steps", self.on_steps, COMMAND_QOS)
+        self.add_on_set_parameters_callback(self.on_parameters)
+        self.sent = 0                  # samples published since the stream (re)started
+        self.wall0 = None
+        self.timer = self.create_timer(self.values["chunk_time"], self.on_timer)
+        self.get_logger().info(f"{self.waveform.shape} drive, {self.waveform.amplitude:g} V, "
+                               f"{'continuous' if self.values['continuous'] else 'on demand'}")
+
+    @staticmethod
+    def _waveform_from(values):
+        return Waveform(**{k: values[k] for k in WAVEFORM_KEYS})
+
+    def _check_waveform(self, accepted):
+        merged = {**self.values, **accepted}
+        try:
+            self._waveform_from(merged)
+        except ValueError as exc:
+            return str(exc)
+        if merged["direction"] == 0:
+            return "direction must be +1 or -1"
+        return None
+
+    def on_parameters(self, params):
+        """Validate changes; waveform changes apply from the next period."""
+        result, accepted = validate_updates(self.specs, params, extra=self._check_waveform)
+        if not result.successful:
+            self.get_logger().warn(f"parameter update refused: {result.reason}")
+            return result
+        self.values.update(accepted)
+        if any(k in accepted for k in WAVEFORM_KEYS):
+            self.waveform = self._waveform_from(self.values)
+        if "chunk_time" in accepted:
+            self.timer.cancel()
+            self.destroy_timer(self.timer)
+            self.timer = self.create_timer(accepted["chunk_time"], self.on_timer)
+        return result
+
+    def on_steps(self, msg):
+        """Run |n| periods in the direction of n's sign, then stop."""
+        n = int(msg.data)
+        if n == 0 or abs(n) > 10_000_000:
+            self.get_logger().warn(f"waveform/steps: {n} refused (need 1 <= |n| <= 1e7)")
+            return
+        if self.values["continuous"]:
+            self.values["continuous"] = False
+            self.get_logger().info("waveform/steps received: switching to counted periods")
+        self.stream.direction = 1 if n > 0 else -1
+        self.stream.periods_left += abs(n)
+        self.get_logger().info(f"running {abs(n)} period(s) {'forward' if n > 0 else 'back'}")
+
+    def _factory(self, direction):
+        if direction is None:
+            return self.waveform
+        return Waveform(**{**{k: self.values[k] for k in WAVEFORM_KEYS},
+                           "direction": direction * self.values["direction"]})
+
+    def on_timer(self):
+        """Publish chunks until the stream is lead_time ahead of the clock."""
+        now = time.monotonic()
+        fs = self.values["sample_rate"]
+        if self.wall0 is None:
+            if self.pub.get_subscription_count() == 0:
+                return                  # nobody listens yet: do not stream into the void
+            self.wall0 = now
+        chunk = max(1, int(round(self.values["chunk_time"] * fs)))
+        ahead = self.sent / fs - (now - self.wall0)
+        if ahead < -0.5:
+            # idle for a while (or the process stalled): restart the stream's clock
+            self.wall0, self.sent, ahead = now, 0, 0.0
+        while ahead < self.values["lead_time"]:
+            samples = self.stream.take(chunk, self._factory, self.values["continuous"])
+            if samples.size == 0:
+                self.wall0, self.sent = None, 0     # idle: the next burst starts afresh
+                return
+            msg = Float64MultiArray()
+            msg.layout.dim = [MultiArrayDimension(label="samples", size=samples.size,
+                                                  stride=samples.size)]
+            msg.data = array.array("d", samples)
+            self.pub.publish(msg)
+            self.sent += samples.size
+            ahead = self.sent / fs - (now - self.wall0)
+            if not math.isfinite(ahead):
+                return
+
+
+def main(args=None):
+    """Console entry point (``ros2 run inertial_slider_ros waveform_generator``)."""
+    return spin_node(WaveformGenerator, args)
+
+
+if __name__ == "__main__":
+    main()
