@@ -90,6 +90,7 @@ class SliderSim(Node):
                                  self.on_waveform, COMMAND_QOS)
         self.create_subscription(Float64, "piezo/voltage", self.on_setpoint, COMMAND_QOS)
         self.create_service(Trigger, "slider/reset", self.on_reset)
+        self.add_pre_set_parameters_callback(self.count_invalid_parameters)
         self.add_on_set_parameters_callback(self.on_parameters)
         self._restart_clock()
         self.timer = self.create_timer(1.0 / self.values["publish_rate"], self.on_tick)
@@ -120,8 +121,8 @@ class SliderSim(Node):
     # -- callbacks ------------------------------------------------------------------------
     def _refused(self, kind, reason):
         if self.throttle.ready(kind):
-            self.get_logger().warn(f"refused {kind}: {reason} (counted in /diagnostics; "
-                                   "further ones logged at most once a second)")
+            self.get_logger().warning(f"refused {kind}: {reason} (counted in /diagnostics; "
+                                      "further ones logged at most once a second)")
 
     def on_waveform(self, msg):
         """Queue a chunk of the stream; refuse malformed ones."""
@@ -150,12 +151,18 @@ class SliderSim(Node):
         self.get_logger().info("reset: plant at rest at zero")
         return response
 
+    def count_invalid_parameters(self, params):
+        """Count refused updates, including those rclpy's descriptor checks refuse."""
+        result, _ = validate_updates(self.specs, params)
+        if not result.successful:
+            self.rejected_params += 1
+            self.get_logger().warning(f"parameter update refused: {result.reason}")
+        return params
+
     def on_parameters(self, params):
         """Validate run-time parameter changes; apply only after success."""
         result, accepted = validate_updates(self.specs, params)
         if not result.successful:
-            self.rejected_params += 1
-            self.get_logger().warn(f"parameter update refused: {result.reason}")
             return result
         self.values.update(accepted)
         src = self.source

@@ -121,7 +121,7 @@ class WaveformGenerator(Node):
         """Validate changes; waveform changes apply from the next period."""
         result, accepted = validate_updates(self.specs, params, extra=self._check_waveform)
         if not result.successful:
-            self.get_logger().warn(f"parameter update refused: {result.reason}")
+            self.get_logger().warning(f"parameter update refused: {result.reason}")
             return result
         self.values.update(accepted)
         if any(k in accepted for k in WAVEFORM_KEYS):
@@ -136,7 +136,7 @@ class WaveformGenerator(Node):
         """Run |n| periods in the direction of n's sign, then stop."""
         n = int(msg.data)
         if n == 0 or abs(n) > 10_000_000:
-            self.get_logger().warn(f"waveform/steps: {n} refused (need 1 <= |n| <= 1e7)")
+            self.get_logger().warning(f"waveform/steps: {n} refused (need 1 <= |n| <= 1e7)")
             return
         if self.values["continuous"]:
             self.values["continuous"] = False

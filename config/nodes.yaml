@@ -1,0 +1,24 @@
+# ROS parameters of both nodes (ros2 run ... --ros-args --params-file config/nodes.yaml).
+# These are the defaults: the paper's exponential drive on the default plant.
+slider_sim:
+  ros__parameters:
+    sample_rate: 250000.0      # Hz, shared with waveform_generator: the 4 us drop = 1 sample
+    publish_rate: 1000.0       # Hz of plant time
+    latency: 0.02              # s, jitter buffer at the start of a stream burst
+    underrun: hold             # hold | zero
+    slew_rate: 1.0e8           # V/s, amplifier slew for set-points
+    max_voltage: -1.0          # V; -1 takes the config's (450 V)
+    time_scale: 1.0            # plant seconds per wall second
+    diagnostics_rate: 2.0      # Hz
+waveform_generator:
+  ros__parameters:
+    shape: exponential
+    amplitude: 300.0
+    rise_time: 0.012
+    drop_time: 4.0e-6
+    delay_time: 0.003
+    direction: 1
+    sample_rate: 250000.0
+    chunk_time: 0.005
+    lead_time: 0.05
+    continuous: true

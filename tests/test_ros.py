@@ -1,0 +1,207 @@
+"""The ROS 2 nodes over real DDS: in one process, and as the installed executables.
+
+Every test uses its own ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST. No
+timed assertions: the figures of time (real-time factor, CPU) live in benchmarks/.
+"""
+
+import math
+import os
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from std_msgs.msg import Float64, Float64MultiArray, Int64  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from inertial_slider_ros.experiment import (Recording, make_recorder,  # noqa: E402
+                                            run_topic_experiment)
+from inertial_slider_ros.nodes.common import COMMAND_QOS  # noqa: E402
+from inertial_slider_ros.physics.config import default_config_path, load_config  # noqa: E402
+from inertial_slider_ros.physics.run import simulate  # noqa: E402
+
+pytestmark = pytest.mark.ros
+_BASE_DOMAIN = 120 + (os.getpid() % 40) * 3
+
+
+@pytest.fixture(scope="module")
+def offline_step():
+    """Mean step of the default config and drive, offline."""
+    return simulate(load_config(default_config_path()), 8).mean_step_m
+
+
+class Graph:
+    """A private rclpy context with an executor, for in-process tests."""
+
+    def __init__(self, offset):
+        os.environ["ROS_DOMAIN_ID"] = str(_BASE_DOMAIN + offset)
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.nodes = []
+
+    def add(self, node):
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def spin(self, seconds, until=None):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+            if until is not None and until():
+                return True
+        return until is None
+
+    def close(self):
+        self.executor.shutdown()
+        for node in self.nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture()
+def graph(request):
+    g = Graph(request.param if hasattr(request, "param") else 0)
+    yield g
+    g.close()
+
+
+def _nodes(graph):
+    from inertial_slider_ros.nodes.slider_sim import SliderSim
+    from inertial_slider_ros.nodes.waveform_generator import WaveformGenerator
+    sim = graph.add(SliderSim(context=graph.context))
+    gen = graph.add(WaveformGenerator(context=graph.context))
+    return sim, gen
+
+
+@pytest.mark.parametrize("graph", [0], indirect=True)
+def test_two_nodes_in_one_process_give_the_offline_step(graph, offline_step):
+    """Both nodes and a recorder in one process, real DDS between them: the mean step
+    seen on slider/joint_states is the offline core's within 1 %."""
+    _nodes(graph)
+    probe = graph.add(rclpy.create_node("probe", context=graph.context))
+    rec = Recording()
+    make_recorder(probe, rec)
+    assert graph.spin(30.0, until=lambda: len(rec.states) > 0)
+    graph.spin(5.0)
+    steps = rec.steps(skip_s=1.0)
+    assert steps.size >= 40        # one process shares its core: slower than real time
+    assert abs(np.median(steps) / offline_step - 1.0) < 0.01
+    assert abs(np.mean(steps) / offline_step - 1.0) < 0.01
+
+
+@pytest.mark.parametrize("graph", [1], indirect=True)
+def test_bad_input_does_no_harm(graph):
+    """NaN, inf, absurd values, empty, oversized and malformed chunks, a 10x burst and
+    invalid parameter updates: the node keeps running, the state stays finite and every
+    event is counted in /diagnostics."""
+    from inertial_slider_ros.nodes.slider_sim import SliderSim
+    sim = graph.add(SliderSim(context=graph.context))
+    probe = graph.add(rclpy.create_node("probe", context=graph.context))
+    rec = Recording()
+    make_recorder(probe, rec)
+    wave = probe.create_publisher(Float64MultiArray, "piezo/voltage_waveform", COMMAND_QOS)
+    volt = probe.create_publisher(Float64, "piezo/voltage", COMMAND_QOS)
+    assert graph.spin(20.0, until=lambda: wave.get_subscription_count() > 0
+                      and len(rec.states) > 0)
+
+    def chunk(values, size=None):
+        msg = Float64MultiArray()
+        msg.data = [float(v) for v in values]
+        if size is not None:
+            from std_msgs.msg import MultiArrayDimension
+            msg.layout.dim = [MultiArrayDimension(label="samples", size=size, stride=size)]
+        return msg
+
+    wave.publish(chunk([1.0, float("nan"), 2.0]))
+    wave.publish(chunk([float("inf")] * 5))
+    wave.publish(chunk([]))
+    wave.publish(chunk([1.0, 2.0, 3.0], size=7))                      # malformed layout
+    big = Float64MultiArray()
+    big.data = np.zeros(600000).tolist()                              # 2.4 s at 250 kHz
+    wave.publish(big)
+    wave.publish(chunk([1e9] * 100))                                  # absurd: clipped
+    for _ in range(10):                                               # burst, 10x rate
+        wave.publish(chunk(np.full(2500, 50.0)))
+    for bad in (float("nan"), float("inf"), -float("inf"), 1e12):
+        volt.publish(Float64(data=bad))
+    results = [sim.set_parameters([Parameter(n, value=v)])[0] for n, v in
+               (("publish_rate", -5.0), ("underrun", "maybe"), ("sample_rate", 1e5),
+                ("latency", float("nan")), ("slew_rate", "fast"))]
+    assert not any(r.successful for r in results)
+    assert all(r.reason for r in results)
+    assert sim.set_parameters([Parameter("latency", value=0.01)])[0].successful
+    graph.spin(2.0)
+    diag = rec.last_diagnostics()
+    assert int(diag["rejected_chunks"]) >= 3          # NaN, inf, malformed layout
+    assert int(diag["empty_chunks"]) >= 1
+    assert int(diag["oversized_chunks"]) >= 1
+    assert int(diag["rejected_setpoints"]) >= 3
+    assert int(diag["clipped_samples"]) >= 101        # 100 absurd samples + 1e12 set-point
+    assert int(diag["rejected_parameters"]) == 5
+    snap = sim.sim.snapshot()
+    assert all(math.isfinite(snap[k]) for k in ("x_s", "x_a", "v_s", "v_a", "F"))
+    assert abs(sim.source.output) <= sim.source.max_voltage
+    n_before = len(rec.states)
+    graph.spin(0.5)
+    assert len(rec.states) > n_before                 # still publishing
+
+
+@pytest.mark.parametrize("graph", [2], indirect=True)
+def test_reset_returns_the_slider_to_zero(graph):
+    """Service slider/reset: the plant is back at rest at zero."""
+    sim, gen = _nodes(graph)
+    probe = graph.add(rclpy.create_node("probe", context=graph.context))
+    rec = Recording()
+    make_recorder(probe, rec)
+    assert graph.spin(30.0, until=lambda: len(rec.states) > 0 and rec.states[-1][1] > 1e-6)
+    client = probe.create_client(Trigger, "slider/reset")
+    assert client.wait_for_service(timeout_sec=10.0)
+    before = rec.states[-1][1]
+    n_before = len(rec.states)
+    future = client.call_async(Trigger.Request())
+    assert graph.spin(10.0, until=future.done)
+    assert future.result().success
+    graph.spin(0.3)
+    after = [s[1] for s in rec.states[n_before:]]
+    # the first states after the reset are at rest at zero (before the stream moves it)
+    assert before > 1e-6 and min(abs(x) for x in after) < 1e-12
+
+
+@pytest.mark.parametrize("graph", [3], indirect=True)
+def test_counted_steps_move_the_given_number_of_periods(graph, offline_step):
+    """waveform/steps: -5 runs five periods backwards, then the stream stops."""
+    from inertial_slider_ros.nodes.waveform_generator import WaveformGenerator
+    from inertial_slider_ros.nodes.slider_sim import SliderSim
+    sim = graph.add(SliderSim(context=graph.context))
+    gen = graph.add(WaveformGenerator(context=graph.context,
+                                      parameter_overrides=[Parameter("continuous",
+                                                                     value=False)]))
+    probe = graph.add(rclpy.create_node("probe", context=graph.context))
+    steps_pub = probe.create_publisher(Int64, "waveform/steps", COMMAND_QOS)
+    assert graph.spin(20.0, until=lambda: steps_pub.get_subscription_count() > 0
+                      and gen.pub.get_subscription_count() > 0)
+    steps_pub.publish(Int64(data=-5))
+    graph.spin(5 * 0.015 + 1.5)
+    x = sim.sim.snapshot()["x_s"]
+    assert x == pytest.approx(-5 * offline_step, rel=0.02)
+
+
+def test_installed_executables_over_dds(tmp_path, offline_step):
+    """Multi-process: the installed slider_sim and waveform_generator and a recorder in
+    this process: the offline step within 1 %; SIGINT stops both cleanly, no traceback."""
+    rec, stopped = run_topic_experiment(5.0, _BASE_DOMAIN + 10, log_dir=str(tmp_path))
+    steps = rec.steps(skip_s=1.0)
+    assert steps.size >= 100
+    assert abs(np.mean(steps) / offline_step - 1.0) < 0.01
+    for code, _ in stopped:
+        assert code == 0
+    for name in ("slider_sim", "waveform_generator"):
+        log = (tmp_path / f"{name}.log").read_text()
+        assert "Traceback" not in log, log
