@@ -22,8 +22,15 @@ bench: $(STAMP)
 	$(PY) benchmarks/realtime.py
 	$(PY) benchmarks/accuracy.py
 
+CLI := $(VENV)/bin/inertial-slider
 docs: $(STAMP)
-	$(PY) -m inertial_slider_ros.docs
+	mkdir -p docs
+	$(CLI) compare config/paper.yaml --cycles 5 --plot docs/compare_paper.png
+	$(CLI) simulate config/paper.yaml --cycles 3 --plot docs/simulate_paper.png
+	$(CLI) sweep config/paper.yaml --param amplitude --start 0.05 --stop 300 --points 24 --plot docs/sweep_amplitude.png
+	$(CLI) sweep config/paper.yaml --param drop_time --start 1e-6 --stop 12e-3 --points 20 --plot docs/sweep_drop_time.png
+	$(CLI) sweep config/paper.yaml --param rise_time --start 0.5e-3 --stop 50e-3 --points 14 --plot docs/sweep_rise_time.png
+	$(CLI) sweep config/paper.yaml --param slider_mass --start 1e-5 --stop 1e-2 --points 16 --plot docs/sweep_slider_mass.png
 
 plant: $(STAMP)
 	$(VENV)/bin/inertial-slider fem --mesh paper --output config/plant_fem.yaml

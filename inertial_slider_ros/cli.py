@@ -206,6 +206,9 @@ def cmd_sweep(args):
         fig, ax = plt.subplots(figsize=(6.4, 4.0))
         ax.plot(np.array(values) * scale, np.array(steps) * 1e9, "o-")
         ax.set_xscale("log")
+        if args.param == "amplitude":
+            # steps span four decades and turn slightly negative below the threshold
+            ax.set_yscale("symlog", linthresh=0.1)
         ax.axhline(0.0, color="0.6", lw=0.8)
         ax.set_xlabel(f"{label} ({unit})")
         ax.set_ylabel("step per period (nm)")

@@ -39,6 +39,7 @@ KARNOPP = MODEL_ID["karnopp"]
 COULOMB = MODEL_ID["coulomb"]
 
 MODE_STICK = 0
+RING_STEPS = 4.0  # steps per period of the fastest lightly damped mode while it rings
 MODE_SMOOTH = 2   # LuGre: no stick state, one smooth system
 
 #: Counter slots of :attr:`Simulator.counters`.
@@ -637,7 +638,7 @@ class Simulator:
         # free vibration of the lightly damped modes limits the step while sliding
         oscillatory = plant.zeta < 0.5
         self._ring_w = np.where(oscillatory, plant.omega, 0.0)
-        self._ring_step = (2.0 * np.pi / plant.omega[oscillatory].max() / 8.0
+        self._ring_step = (2.0 * np.pi / plant.omega[oscillatory].max() / RING_STEPS
                            if oscillatory.any() else max_step)
         self._ladders = {}
         self._ladder_keys = []

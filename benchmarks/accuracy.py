@@ -1,0 +1,86 @@
+"""Step errors of the core against an independent tight-tolerance solution.
+
+    .venv/bin/python benchmarks/accuracy.py [--cycles 2] [--json]
+
+For each of the four shapes on config/paper.yaml (LuGre), for every friction law on the
+paper's exponential drive, and for a two-mode modal plant: the step of each period from
+the core and from scipy solve_ivp (Radau rtol 1e-9 for LuGre; DOP853 rtol 1e-10 between
+located stick/slip events for the ideal laws), integrated piecewise over rise, drop and
+delay; and the change of the step when the core's tolerance is halved (convergence).
+"""
+
+import argparse
+import json
+import os
+import sys
+from dataclasses import replace
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, os.path.join(os.path.dirname(HERE), "tests"))
+
+from conftest import two_mode_plant  # noqa: E402
+from inertial_slider_ros.physics.config import load_config  # noqa: E402
+from inertial_slider_ros.physics.friction import MODELS  # noqa: E402
+from inertial_slider_ros.physics.integrator import Simulator  # noqa: E402
+from inertial_slider_ros.physics.reference import Reference  # noqa: E402
+from inertial_slider_ros.physics.waveforms import SHAPES  # noqa: E402
+
+
+def steps(xs_ends):
+    return np.diff(np.concatenate(([0.0], xs_ends)))
+
+
+def compare(plant, friction, wf, cycles, tolerance=1.0):
+    """Per-period steps (ours, reference, ours at half the tolerance)."""
+    per = wf.pieces_per_period
+    pieces = wf.pieces(cycles)
+    ours = steps(Simulator(plant, friction, tolerance=tolerance).advance(pieces)[0]
+                 [per - 1::per, 1])
+    half = steps(Simulator(plant, friction, tolerance=tolerance / 2).advance(pieces)[0]
+                 [per - 1::per, 1])
+    rtol = 1e-9 if friction.model == "lugre" else 1e-10
+    ref = steps(Reference(plant, friction, rtol=rtol).run(pieces)[per - 1::per])
+    return ours, ref, half
+
+
+def main():
+    """Print the error table (or JSON)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cycles", type=int, default=2)
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--skip-karnopp-reference", action="store_true", default=True,
+                        help="Karnopp's band makes the event-located reference very slow")
+    args = parser.parse_args()
+    cfg = load_config(os.path.join(HERE, "..", "config", "paper.yaml"))
+    plant = cfg.build_plant()
+    cases = [(f"lugre/{s}", plant, cfg.friction, cfg.waveform.__class__(
+        **{**cfg.waveform.__dict__, "shape": s})) for s in SHAPES]
+    for model in MODELS:
+        if model in ("lugre",) or (model == "karnopp" and args.skip_karnopp_reference):
+            continue
+        cases.append((f"{model}/exponential", plant, replace(cfg.friction, model=model),
+                      cfg.waveform))
+    cases.append(("lugre/exponential, 2-mode plant", two_mode_plant(), cfg.friction,
+                  cfg.waveform))
+    rows = []
+    for name, pl, fr, wf in cases:
+        tol = 0.3 if pl.n_modes > 1 else 1.0
+        ours, ref, half = compare(pl, fr, wf, args.cycles, tol)
+        rows.append({"case": name, "steps_m": ours.tolist(), "reference_m": ref.tolist(),
+                     "max_rel_error": float(np.max(np.abs(ours / ref - 1.0))),
+                     "half_tolerance_change": float(np.max(np.abs(half / ours - 1.0)))})
+        if not args.json:
+            r = rows[-1]
+            print(f"{name:34s} ours {' '.join(f'{s * 1e9:9.4f}' for s in ours)}  ref "
+                  f"{' '.join(f'{s * 1e9:9.4f}' for s in ref)}  max err "
+                  f"{r['max_rel_error'] * 100:.4f} %  tol/2 change "
+                  f"{r['half_tolerance_change'] * 100:.4f} %", flush=True)
+    if args.json:
+        print(json.dumps(rows))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,99 @@
+"""CPU and memory of slider_sim at the paper's drive, and plant time against wall time.
+
+    .venv/bin/python benchmarks/node_cpu.py [--seconds 120] [--window 10]
+
+Starts slider_sim and waveform_generator (installed executables) on a private domain,
+subscribes to /diagnostics from this process (no joint-state recorder, so the figures
+are the simulator's own), and every ``window`` seconds reports: slider_sim's CPU as a
+fraction of one core, its resident memory, the plant-time / wall-time ratio over the
+window (from the node's plant time), late updates and stream underruns.
+"""
+
+import argparse
+import os
+import random
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+
+from inertial_slider_ros.experiment import (ros_environment, start_nodes,  # noqa: E402
+                                            stop_nodes)
+
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def cpu_seconds(pid):
+    """User + system CPU seconds of a process."""
+    with open(f"/proc/{pid}/stat") as handle:
+        fields = handle.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
+
+
+def rss_bytes(pid):
+    """Resident set size of a process."""
+    with open(f"/proc/{pid}/status") as handle:
+        for line in handle:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) * 1024
+    return 0
+
+
+def main():
+    """Run and print one row per window."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=120.0)
+    parser.add_argument("--window", type=float, default=10.0)
+    args = parser.parse_args()
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    env = ros_environment(random.randint(100, 199))
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    procs = start_nodes(env)
+    sim_pid = procs[0].pid
+    rclpy.init()
+    node = rclpy.create_node("cpu_probe")
+    latest = {}
+
+    def on_diag(msg):
+        for st in msg.status:
+            if st.name.startswith("slider_sim"):
+                latest.update({kv.key: kv.value for kv in st.values})
+                latest["_wall"] = time.monotonic()
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+    try:
+        while "plant_time_s" not in latest:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        time.sleep(0.0)
+        print(f"{'t (s)':>6s} {'CPU (1 core)':>12s} {'RSS (MB)':>9s} {'plant/wall':>11s} "
+              f"{'late':>6s} {'underruns':>9s}")
+        t_start = time.monotonic()
+        prev = (t_start, cpu_seconds(sim_pid), float(latest["plant_time_s"]),
+                latest["_wall"])
+        rows = []
+        while time.monotonic() - t_start < args.seconds:
+            end = time.monotonic() + args.window
+            while time.monotonic() < end:
+                rclpy.spin_once(node, timeout_sec=0.1)
+            now, cpu = time.monotonic(), cpu_seconds(sim_pid)
+            plant, wall = float(latest["plant_time_s"]), latest["_wall"]
+            row = ((now - t_start), (cpu - prev[1]) / (now - prev[0]), rss_bytes(sim_pid) / 1e6,
+                   (plant - prev[2]) / (wall - prev[3]), latest.get("late_updates"),
+                   latest.get("underruns"))
+            rows.append(row)
+            print(f"{row[0]:6.0f} {row[1]:12.3f} {row[2]:9.1f} {row[3]:11.4f} {row[4]:>6s} "
+                  f"{row[5]:>9s}", flush=True)
+            prev = (now, cpu, plant, wall)
+        if rows:
+            print(f"mean CPU {sum(r[1] for r in rows) / len(rows):.3f} of one core; RSS "
+                  f"{rows[0][2]:.1f} -> {rows[-1][2]:.1f} MB; plant/wall "
+                  f"{min(r[3] for r in rows):.4f} .. {max(r[3] for r in rows):.4f}")
+    finally:
+        print("stop:", stop_nodes(procs))
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

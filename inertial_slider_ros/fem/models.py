@@ -1,0 +1,221 @@
+"""The paper's FE models: the PZT plate alone and the electrode-plate stack.
+
+Plate (paper section III-A): 5 x 5 x 0.75 mm PZT-5A, bottom face fixed; mechanical load
+cases (140 N of shear on the top face, static and under the drive's time profile) and
+the coupled electro-mechanical ones (free stroke, free and clamped capacitance).
+Stack: Cu-Be 5 x 6 x 0.25 mm below (its bottom fixed: the mounting block), the PZT plate,
+Cu-Be 5 x 6 x 0.25 mm on top; electrodes are the plate's faces (bottom grounded, top at
+V); the slider's balls are point masses at their contact points on the top plate.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .assembly import Grid, Layer, assemble
+from .materials import CUBE, PZT5A, STEEL_52100, isotropic, pzt_plate_frame
+
+PLATE = (5e-3, 5e-3, 0.75e-3)             # m: x (poling), y, thickness z
+ELECTRODE = (5e-3, 6e-3, 0.25e-3)         # m
+#: meshes: in-plane divisions of the 5 mm edge, divisions of the PZT's thickness
+MESHES = {"coarse": (10, 2), "paper": (50, 8), "fine": (60, 10)}
+
+
+def material_table():
+    """Layer material key -> matrices for the assembler."""
+    c, e, eps = pzt_plate_frame()
+    return {"pzt": {"C": c, "e": e, "eps": eps, "rho": PZT5A["rho"]},
+            "cube": {"C": isotropic(CUBE), "rho": CUBE["rho"]},
+            "steel": {"C": isotropic(STEEL_52100), "rho": STEEL_52100["rho"]}}
+
+
+@dataclass
+class Model:
+    """An assembled model with its boundary sets."""
+
+    grid: Grid
+    mats: dict
+    fixed_u: np.ndarray         # u dofs held at zero
+    bottom_phi: np.ndarray      # nodes on the grounded electrode
+    top_phi: np.ndarray         # nodes on the driven electrode
+    pzt_nodes: np.ndarray       # nodes that carry a potential unknown
+    top_nodes: np.ndarray       # nodes of the top face (load or contact)
+
+    @property
+    def n_u(self):
+        """Number of displacement unknowns (3 per node)."""
+        return 3 * self.grid.n_nodes
+
+
+def _face_nodes(grid, k, mask=None):
+    i, j = np.meshgrid(np.arange(grid.nx + 1), np.arange(grid.ny + 1), indexing="ij")
+    nodes = grid.node(i, j, k)
+    if mask is not None:
+        nodes = nodes[mask]
+    return np.unique(nodes.ravel())
+
+
+def plate_model(mesh="paper"):
+    """The PZT plate alone, bottom face fixed (20,000 hexahedra on the paper mesh)."""
+    n, nz = MESHES[mesh]
+    grid = Grid(PLATE[0], PLATE[1], n, n, [Layer(PLATE[2], nz, "pzt")])
+    mats = assemble(grid, material_table())
+    bottom = _face_nodes(grid, 0)
+    top = _face_nodes(grid, grid.nz)
+    fixed = (3 * bottom[:, None] + np.arange(3)).ravel()
+    return Model(grid, mats, fixed, bottom, top, np.arange(grid.n_nodes), top)
+
+
+def stack_model(mesh="paper"):
+    """Cu-Be / PZT / Cu-Be stack; the bottom plate's lower face is fixed."""
+    n, nz = MESHES[mesh]
+    dx = PLATE[0] / n
+    ny = int(round(ELECTRODE[1] / dx))          # the electrodes are 6 mm along y
+    mask = np.zeros((n, ny), dtype=bool)
+    off = (ny - n) // 2
+    mask[:, off:off + n] = True                 # the PZT sits centred on the electrodes
+    ne = max(1, int(round(nz * ELECTRODE[2] / PLATE[2])))
+    grid = Grid(PLATE[0], ELECTRODE[1], n, ny,
+                [Layer(ELECTRODE[2], ne, "cube"), Layer(PLATE[2], nz, "pzt", mask),
+                 Layer(ELECTRODE[2], ne, "cube")])
+    mats = assemble(grid, material_table())
+    bottom = _face_nodes(grid, 0)
+    used = np.unique(np.concatenate([grid.elements(r).ravel() for r in range(grid.nz)]))
+    orphans = np.setdiff1d(np.arange(grid.n_nodes), used)   # grid points in the PZT's gap
+    held = np.concatenate([bottom, orphans])
+    fixed = (3 * held[:, None] + np.arange(3)).ravel()
+    node_mask = np.zeros((n + 1, ny + 1), dtype=bool)
+    node_mask[:, off:off + n + 1] = True
+    k_bot, k_top = ne, ne + nz
+    bot_phi = _face_nodes(grid, k_bot, node_mask)
+    top_phi = _face_nodes(grid, k_top, node_mask)
+    pzt = np.unique(np.concatenate([_face_nodes(grid, k, node_mask)
+                                    for k in range(k_bot, k_top + 1)]))
+    return Model(grid, mats, fixed, bot_phi, top_phi, pzt, _face_nodes(grid, grid.nz))
+
+
+# -- solving ---------------------------------------------------------------------------
+def _free(n, fixed):
+    keep = np.ones(n, dtype=bool)
+    keep[fixed] = False
+    return np.flatnonzero(keep)
+
+
+def coupled_static(model, volts, force=None):
+    """Static coupled solve with the electrodes at (0, volts) and optional nodal forces.
+
+    Returns (u (3n), phi (n), charge on the top electrode).
+    """
+    m = model.mats
+    n_u = model.n_u
+    free_u = _free(n_u, model.fixed_u)
+    interior = np.setdiff1d(model.pzt_nodes, np.concatenate([model.bottom_phi,
+                                                             model.top_phi]))
+    kuu = m["kuu"][free_u][:, free_u]
+    kup = m["kup"][free_u]
+    kpp = m["kpp"]
+    a = sp.bmat([[kuu, kup[:, interior]],
+                 [kup[:, interior].T, -kpp[interior][:, interior]]], format="csc")
+    phi = np.zeros(model.grid.n_nodes)
+    phi[model.top_phi] = volts
+    rhs_u = -kup @ phi
+    if force is not None:
+        rhs_u = rhs_u + force[free_u]
+    rhs_p = kpp[interior] @ phi
+    sol = spla.spsolve(a, np.concatenate([rhs_u, rhs_p]))
+    u = np.zeros(n_u)
+    u[free_u] = sol[:free_u.size]
+    phi[interior] = sol[free_u.size:]
+    charge = (kpp @ phi - m["kup"].T @ u)[model.top_phi].sum()
+    return u, phi, charge
+
+
+def clamped_capacitance(model):
+    """Capacitance with every displacement held at zero (F)."""
+    kpp = model.mats["kpp"]
+    interior = np.setdiff1d(model.pzt_nodes, np.concatenate([model.bottom_phi,
+                                                             model.top_phi]))
+    phi = np.zeros(model.grid.n_nodes)
+    phi[model.top_phi] = 1.0
+    if interior.size:
+        phi[interior] = spla.spsolve(kpp[interior][:, interior].tocsc(),
+                                     -(kpp[interior] @ phi))
+    return float((kpp @ phi)[model.top_phi].sum())
+
+
+def top_traction(model, total):
+    """Consistent nodal forces of a uniform shear traction along x on the top face (N)."""
+    grid = model.grid
+    f = np.zeros(model.n_u)
+    area = grid.lx * grid.ly
+    dx, dy = grid.lx / grid.nx, grid.ly / grid.ny
+    i, j = np.meshgrid(np.arange(grid.nx), np.arange(grid.ny), indexing="ij")
+    per_face = total * dx * dy / area / 4.0
+    for a, b in ((0, 0), (1, 0), (0, 1), (1, 1)):
+        np.add.at(f, 3 * grid.node(i + a, j + b, grid.nz).ravel(), per_face)
+    return f
+
+
+def mean_top_ux(model, u):
+    """Mean x-displacement of the top face (m)."""
+    return float(u[3 * model.top_nodes].mean())
+
+
+def mechanical_static(model, force):
+    """Purely mechanical static solve (PZT with c^E), bottom fixed."""
+    free_u = _free(model.n_u, model.fixed_u)
+    k = model.mats["kuu"][free_u][:, free_u].tocsc()
+    u = np.zeros(model.n_u)
+    u[free_u] = spla.spsolve(k, force[free_u])
+    return u
+
+
+class ShortCircuit:
+    """The stack with both electrodes grounded, interior potentials condensed out.
+
+    Applies the condensed stiffness K_c = K_uu + K_up K_pp^-1 K_pu and its inverse
+    through one factorisation of the full coupled matrix, never forming K_c.
+    """
+
+    def __init__(self, model):
+        """Factorise the coupled matrix of the free displacements and interior potentials."""
+        m = model.mats
+        self.model = model
+        self.free_u = _free(model.n_u, model.fixed_u)
+        self.interior = np.setdiff1d(model.pzt_nodes,
+                                     np.concatenate([model.bottom_phi, model.top_phi]))
+        kuu = m["kuu"][self.free_u][:, self.free_u]
+        kup = m["kup"][self.free_u][:, self.interior]
+        kpp = m["kpp"][self.interior][:, self.interior]
+        self.kuu, self.kup = kuu.tocsr(), kup.tocsr()
+        self.kpp_lu = spla.splu(kpp.tocsc()) if self.interior.size else None
+        full = sp.bmat([[kuu, kup], [kup.T, -kpp]], format="csc")
+        self.lu = spla.splu(full)
+        self.mass = m["m"][self.free_u][:, self.free_u].tocsr()
+        self.n = self.free_u.size
+
+    def stiffness_times(self, x):
+        """K_c x."""
+        out = self.kuu @ x
+        if self.kpp_lu is not None:
+            out = out + self.kup @ self.kpp_lu.solve(self.kup.T @ x)
+        return out
+
+    def solve(self, f):
+        """Displacements under forces f on the free dofs (both electrodes grounded)."""
+        rhs = np.concatenate([f, np.zeros(self.interior.size)])
+        return self.lu.solve(rhs)[:self.n]
+
+    def modes(self, count):
+        """Lowest natural frequencies (rad/s) and mass-normalised modes (free dofs)."""
+        n = self.n
+        a_op = spla.LinearOperator((n, n), matvec=self.stiffness_times, dtype=float)
+        inv = spla.LinearOperator((n, n), matvec=self.solve, dtype=float)
+        vals, vecs = spla.eigsh(a_op, k=count, M=self.mass, sigma=0.0, OPinv=inv,
+                                which="LM")
+        order = np.argsort(vals)
+        vals, vecs = vals[order], vecs[:, order]
+        norms = np.sqrt(np.einsum("ij,ij->j", vecs, self.mass @ vecs))
+        return np.sqrt(np.abs(vals)), vecs / norms

@@ -1,0 +1,327 @@
+"""``inertial-slider fem``: build, validate and reduce the FE models; write the plant file.
+
+Steps (progress on stderr):
+
+1. PZT plate (the paper's mechanical model, 20,000 hexahedra on the paper mesh): the
+   coupled free stroke (patch test: exactly d15 V) and the free and clamped capacitances;
+   140 N of shear on the top face, static, and under the drive's time profile (peak).
+2. Stack (Cu-Be / PZT / Cu-Be, bottom fixed): short-circuit modes (with the slider's
+   balls as point masses at their contacts, and without them for the plant), the free
+   stroke at the contact, and the reduction to mass-normalised modes plus the static
+   residual (exact DC gain); the reduced frequency response against direct harmonic
+   solves of the full model up to 1.5 x the first resonance.
+3. The plant file (INTERFACES.md format, with provenance) and the one-mode lumped values.
+"""
+
+import json
+import os
+import resource
+import sys
+import time
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+import yaml
+
+from ..physics.waveforms import Waveform
+from . import models as fm
+from .materials import PZT5A, STEEL_52100
+
+#: Stack meshes: the in-plane size follows the plate's mesh up to 0.2 mm (direct
+#: factorisations of the full coupled stack are the cost that bounds it).
+STACK_MESH = {"coarse": "coarse", "paper": "stack", "fine": "stack_fine"}
+fm.MESHES.setdefault("stack", (25, 6))
+fm.MESHES.setdefault("stack_fine", (35, 8))
+
+BALL_DIAMETER = 2e-3           # m, the config's slider (two 52100 balls)
+N_MODES = 24                   # computed; the plant keeps those that matter in the band
+DAMPING_RATIO = 0.02           # modal damping written to the plant file (see paper.yaml)
+
+
+def log(msg):
+    """Progress line on stderr."""
+    print(f"[fem] {msg}", file=sys.stderr, flush=True)
+
+
+def _iterative(a, b, symmetric_positive):
+    d = np.abs(a.diagonal())
+    d[d == 0] = 1.0
+    pre = spla.LinearOperator(a.shape, matvec=lambda v: v / d)
+    if symmetric_positive:
+        x, info = spla.cg(a, b, rtol=1e-11, M=pre, maxiter=50000)
+    else:
+        x, info = spla.minres(a, b, M=pre, rtol=1e-12, maxiter=100000)
+    if info != 0:
+        raise RuntimeError(f"iterative solver did not converge (info={info})")
+    return x
+
+
+def plate_figures(mesh):
+    """Plate: elements, free stroke, capacitances, 140 N static and peak displacement."""
+    t0 = time.perf_counter()
+    model = fm.plate_model(mesh)
+    log(f"plate: {model.grid.element_count()} hexahedra, {model.grid.n_nodes} nodes "
+        f"assembled in {time.perf_counter() - t0:.1f} s")
+    m = model.mats
+    free_u = fm._free(model.n_u, model.fixed_u)
+    interior = np.setdiff1d(model.pzt_nodes, np.concatenate([model.bottom_phi,
+                                                             model.top_phi]))
+    kuu = m["kuu"][free_u][:, free_u].tocsr()
+    kup = m["kup"][free_u]
+    kpp = m["kpp"]
+    a = sp.bmat([[kuu, kup[:, interior]], [kup[:, interior].T,
+                                           -kpp[interior][:, interior]]], format="csr")
+    phi = np.zeros(model.grid.n_nodes)
+    phi[model.top_phi] = 1.0
+    sol = _iterative(a, np.concatenate([-kup @ phi, kpp[interior] @ phi]), False)
+    u = np.zeros(model.n_u)
+    u[free_u] = sol[:free_u.size]
+    phi[interior] = sol[free_u.size:]
+    stroke = fm.mean_top_ux(model, u)
+    c_free = float((kpp @ phi - m["kup"].T @ u)[model.top_phi].sum())
+    log(f"plate: free stroke {stroke * 1e12:.3f} pm/V, free capacitance {c_free * 1e12:.2f} pF")
+    c_clamped = fm.clamped_capacitance(model)
+    force = fm.top_traction(model, 140.0)
+    us = np.zeros(model.n_u)
+    us[free_u] = _iterative(kuu, force[free_u], True)
+    static = fm.mean_top_ux(model, us)
+    # transient: Rayleigh-Ritz on the static shape (the fundamental shear mode), the load
+    # following the paper's drive profile normalised to 140 N at the end of the rise
+    mass = m["m"][free_u][:, free_u]
+    x = us[free_u]
+    k_r = x @ (kuu @ x)
+    m_r = x @ (mass @ x)
+    omega = np.sqrt(k_r / m_r)
+    peak = static * _peak_amplification(omega, 0.0)
+    log(f"plate: 140 N static {static * 1e9:.2f} nm, first shear mode "
+        f"{omega / 2 / np.pi / 1e3:.1f} kHz, peak {peak * 1e9:.2f} nm")
+    return {"elements": model.grid.element_count(), "nodes": model.grid.n_nodes,
+            "free_stroke_m_per_V": stroke, "capacitance_free_F": c_free,
+            "capacitance_clamped_F": c_clamped, "static_displacement_140N_m": static,
+            "peak_displacement_140N_m": peak, "first_mode_hz": omega / 2 / np.pi}
+
+
+def _peak_amplification(omega, zeta):
+    """Peak of x/x_static for an SDOF driven by one period of the paper's drive profile.
+
+    Exact piecewise integration of x'' + 2 z w x' + w^2 x = w^2 f(t), f the exponential
+    drive normalised to 1 at the end of the rise.
+    """
+    wf = Waveform()
+    t = np.concatenate([np.linspace(0, wf.rise_time, 4001),
+                        wf.rise_time + np.linspace(0, wf.drop_time, 401)[1:],
+                        wf.rise_time + wf.drop_time + np.linspace(0, 200e-6, 4001)[1:]])
+    f = wf.voltage(t) / wf.end_of_rise
+    a = np.array([[0.0, 1.0], [-omega ** 2, -2 * zeta * omega]])
+    state = np.zeros(2)
+    peak = 0.0
+    import scipy.linalg
+    cache = {}
+    for i in range(1, t.size):
+        h = t[i] - t[i - 1]
+        key = round(h, 15)
+        if key not in cache:
+            z = np.zeros((4, 4))
+            z[:2, :2] = a * h
+            z[1, 2] = omega ** 2 * h
+            z[2, 3] = 1.0
+            cache[key] = scipy.linalg.expm(z)
+        e = cache[key]
+        state = e[:2, :2] @ state + e[:2, 2] * f[i - 1] + e[:2, 3] * (f[i] - f[i - 1])
+        peak = max(peak, abs(state[0]))
+    return peak
+
+
+def _contact_nodes(model):
+    """Top-face nodes nearest the two ball contacts (at y = 1/4 and 3/4 of the plate)."""
+    coords = model.grid.coordinates()
+    top = model.top_nodes
+    xy = coords[top, :2]
+    points = [(fm.ELECTRODE[0] / 2, model.grid.ly / 2 + s * fm.PLATE[1] / 4) for s in (-1, 1)]
+    return np.array([top[np.argmin(np.hypot(*(xy - p).T))] for p in points])
+
+
+def stack_figures(mesh, with_frf=True, vtk_dir=None):
+    """Stack: modes, free stroke at the contact, reduced plant and its FRF check."""
+    t0 = time.perf_counter()
+    model = fm.stack_model(STACK_MESH[mesh])
+    log(f"stack: {model.grid.element_count()} hexahedra, {model.grid.n_nodes} nodes")
+    sc = fm.ShortCircuit(model)
+    log(f"stack: coupled matrix factorised in {time.perf_counter() - t0:.1f} s")
+    contact = _contact_nodes(model)
+    sel = np.zeros(model.n_u)
+    sel[3 * contact] = 1.0 / contact.size       # x_c = mean x-displacement at the contacts
+    sel_f = sel[sc.free_u]
+    # static free stroke per volt at the contact, and the equivalent nodal force of 1 V
+    u_v, _, _ = fm.coupled_static(model, 1.0)
+    x_v = float(sel @ u_v)
+    f_v = sc.stiffness_times(u_v[sc.free_u])
+    freq, vecs = sc.modes(N_MODES)
+    phi = vecs.T @ sel_f
+    b = vecs.T @ f_v
+    # keep the modes that carry the voltage-to-contact path in the band; fold the rest
+    # (higher ones, and in-band ones that barely touch the contact) into the residual
+    share = np.abs(phi * b / freq ** 2) / abs(x_v)
+    keep = share > 1e-4
+    all_freq, all_vecs = freq, vecs
+    freq, vecs, phi, b = freq[keep], vecs[:, keep], phi[keep], b[keep]
+    flex = sc.solve(sel_f)                      # unit contact force -> displacements
+    r_f = float(sel_f @ flex - np.sum(phi ** 2 / freq ** 2))
+    r_v = float(x_v - np.sum(phi * b / freq ** 2))
+    log(f"stack: free stroke {x_v * 1e12:.2f} pm/V at the contact; lowest modes "
+        + ", ".join(f"{w / 2 / np.pi / 1e3:.1f}" for w in all_freq[:6]) + " kHz; kept "
+        + ", ".join(f"{w / 2 / np.pi / 1e3:.1f}" for w in freq) + " kHz")
+    # with the balls as point masses at the contacts
+    ball = 4.0 / 3.0 * np.pi * (BALL_DIAMETER / 2) ** 3 * STEEL_52100["rho"]
+    extra = np.zeros(model.n_u)
+    coords = model.grid.coordinates()
+    for node in contact:
+        # each ball's mass spread over the top-face nodes within 0.3 mm of its contact,
+        # so that the result does not hang on one node's local flexibility
+        dist = np.hypot(*(coords[model.top_nodes, :2] - coords[node, :2]).T)
+        near = model.top_nodes[dist <= 0.3e-3 + 1e-12]
+        for d in range(3):
+            extra[3 * near + d] += ball / near.size
+    sc.mass = (sc.mass + sp.diags(extra[sc.free_u])).tocsr()
+    freq_balls, _ = sc.modes(3)
+    sc.mass = (sc.mass - sp.diags(extra[sc.free_u])).tocsr()
+    out = {"elements": model.grid.element_count(), "free_stroke_m_per_V": x_v,
+           "modes_hz": (all_freq / 2 / np.pi).tolist(),
+           "kept_modes_hz": (freq / 2 / np.pi).tolist(),
+           "modes_with_balls_hz": (freq_balls / 2 / np.pi).tolist(),
+           "ball_mass_kg": ball}
+    reduced = {"frequency_rad_s": freq, "contact_gain": phi, "voltage_gain": b,
+               "residual_voltage": r_v, "residual_force": r_f}
+    dc_red = float(np.sum(phi * b / freq ** 2) + r_v)
+    out["dc_gain_error"] = abs(dc_red / x_v - 1.0)
+    if with_frf:
+        out.update(_frf_check(model, sc, sel_f, f_v, reduced))
+    if vtk_dir:
+        _write_vtk(vtk_dir, model, sc, u_v, all_vecs[:, :6])
+    return out, reduced
+
+
+def dominant_mode(red):
+    """Index of the mode that carries most of the voltage-to-contact static gain."""
+    return int(np.argmax(np.abs(red["contact_gain"] * red["voltage_gain"]
+                                / red["frequency_rad_s"] ** 2)))
+
+
+def _frf_check(model, sc, sel_f, f_v, red, points=14):
+    """Voltage -> contact displacement, full (direct solves) against reduced.
+
+    Both with the same structural damping (stiffness times 1 + 2 i zeta), up to 1.5 x
+    the resonance of the dominant mode.
+    """
+    w1 = red["frequency_rad_s"][dominant_mode(red)]
+    omegas = np.linspace(0.05, 1.5, points) * w1
+    m = model.mats
+    kuu = m["kuu"][sc.free_u][:, sc.free_u]
+    kup = m["kup"][sc.free_u][:, sc.interior]
+    kpp = m["kpp"][sc.interior][:, sc.interior]
+    damp = 1.0 + 2j * DAMPING_RATIO
+    wn, phi, b = red["frequency_rad_s"], red["contact_gain"], red["voltage_gain"]
+    full, reduced = [], []
+    for w in omegas:
+        a = sp.bmat([[kuu * damp - w ** 2 * sc.mass, kup * damp],
+                     [kup.T * damp, -kpp * damp]], format="csc")
+        rhs = np.concatenate([f_v * damp, np.zeros(sc.interior.size)])
+        x = spla.splu(a).solve(rhs.astype(complex))
+        full.append(sel_f @ x[:sc.n])
+        # residual (static) terms act unchanged across the band
+        reduced.append(np.sum(phi * b * damp / (wn ** 2 * damp - w ** 2))
+                       + red["residual_voltage"])
+    full, reduced = np.array(full), np.array(reduced)
+    err = np.abs(reduced - full) / np.abs(full)
+    log(f"stack: reduced FRF against {omegas.size} direct harmonic solves, max error "
+        f"{err.max() * 100:.3f} %")
+    return {"frf_omega_rad_s": omegas.tolist(), "frf_full_m_per_V": np.abs(full).tolist(),
+            "frf_reduced_m_per_V": np.abs(reduced).tolist(),
+            "frf_max_error": float(err.max())}
+
+
+def _write_vtk(folder, model, sc, u_v, vecs):
+    import meshio
+    os.makedirs(folder, exist_ok=True)
+    cells = np.vstack([model.grid.elements(r) for r in range(model.grid.nz)])
+    pts = model.grid.coordinates()
+    data = {"static_1V": u_v.reshape(-1, 3)}
+    for i in range(vecs.shape[1]):
+        full = np.zeros(model.n_u)
+        full[sc.free_u] = vecs[:, i]
+        data[f"mode_{i + 1}"] = full.reshape(-1, 3)
+    meshio.write(os.path.join(folder, "stack.vtu"),
+                 meshio.Mesh(pts, [("hexahedron", cells)], point_data=data))
+    log(f"VTK written to {folder}/stack.vtu")
+
+
+def plant_document(reduced, stack, mesh):
+    """The plant file's content (INTERFACES.md format)."""
+    modes = [{"frequency_hz": float(w / 2 / np.pi), "damping_ratio": DAMPING_RATIO,
+              "contact_gain": float(p), "voltage_gain": float(b)}
+             for w, p, b in zip(reduced["frequency_rad_s"], reduced["contact_gain"],
+                                reduced["voltage_gain"])]
+    return {"modes": modes,
+            "residual": {"voltage": reduced["residual_voltage"],
+                         "force": reduced["residual_force"]},
+            "provenance": {"mesh": f"stack, {mesh} mesh", "elements": stack["elements"],
+                           "source": "Cu-Be/PZT-5A/Cu-Be stack, bottom fixed, short-circuit "
+                                     "modes, contact = mean of the two ball contacts",
+                           "created_by": f"inertial-slider fem --mesh {mesh}",
+                           "free_stroke_m_per_V": stack["free_stroke_m_per_V"]}}
+
+
+def main(args):
+    """CLI entry: run the pipeline, write the plant file, print figures."""
+    start = time.perf_counter()
+    plate = plate_figures(args.mesh)
+    stack, reduced = stack_figures(args.mesh, vtk_dir=args.vtk)
+    doc = plant_document(reduced, stack, args.mesh)
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    output = args.output or os.path.join(root, "config", "plant_fem.yaml")
+    with open(output, "w", encoding="utf-8") as handle:
+        handle.write("# Reduced plant of the FEM stack (written by inertial-slider fem;"
+                     " regenerate with make plant)\n")
+        yaml.safe_dump(doc, handle, sort_keys=False)
+    k = dominant_mode(reduced)
+    phi1, w1 = reduced["contact_gain"][k], reduced["frequency_rad_s"][k]
+    lumped = {"mass": float(1.0 / phi1 ** 2), "stiffness": float(w1 ** 2 / phi1 ** 2),
+              "stroke_per_volt": stack["free_stroke_m_per_V"]}
+    log(f"plant file written to {output}; one-mode lumped plant: m_a "
+        f"{lumped['mass']:.4e} kg, k_a {lumped['stiffness']:.4e} N/m")
+    figures = {"plate": plate, "stack": {k: v for k, v in stack.items()
+                                         if not k.startswith("frf_")},
+               "reduced": {"dc_gain_error": stack["dc_gain_error"],
+                           "frf_max_error": stack.get("frf_max_error"),
+                           "modes": len(doc["modes"])},
+               "lumped": lumped, "plant_file": output,
+               "anchors": {"free_stroke_m_per_V": PZT5A["d15"],
+                           "pure_shear_140N_m": 140.0 / (2.1053e10 * 25e-6 / 0.75e-3)},
+               "wall_time_s": time.perf_counter() - start,
+               "peak_memory_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}
+    if args.plot:
+        _plot_frf(args.plot, stack)
+    if args.json:
+        print(json.dumps(figures))
+    else:
+        print(json.dumps(figures, indent=2))
+    return 0
+
+
+def _plot_frf(path, stack):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    f = np.array(stack["frf_omega_rad_s"]) / 2 / np.pi / 1e3
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    ax.semilogy(f, np.abs(stack["frf_full_m_per_V"]) * 1e12, "o", label="full FEM (direct)")
+    ax.semilogy(f, np.abs(stack["frf_reduced_m_per_V"]) * 1e12, "-", label="reduced plant")
+    ax.set_xlabel("frequency (kHz)")
+    ax.set_ylabel("|contact displacement / V| (pm/V)")
+    ax.legend()
+    ax.set_title(f"voltage to contact, max error {stack['frf_max_error'] * 100:.2f} %",
+                 fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,74 @@
+"""FEM pipeline on the coarse mesh, against exact anchors (MODEL.md section 1)."""
+
+import numpy as np
+import pytest
+
+from inertial_slider_ros.fem import models as fm
+from inertial_slider_ros.fem import pipeline
+from inertial_slider_ros.fem.materials import EPS0, PZT5A, pzt_plate_frame
+from inertial_slider_ros.physics.plant import ModalPlant
+
+A, T = 25e-6, 0.75e-3
+
+
+@pytest.fixture(scope="module")
+def plate():
+    return pipeline.plate_figures("coarse")
+
+
+@pytest.fixture(scope="module")
+def stack():
+    return pipeline.stack_figures("coarse")
+
+
+def test_rotated_tensors_act_through_e15_and_eps11():
+    """Symmetry/rotation: in the plate frame the xz shear couples to E_z with e15, and
+    the through-thickness permittivity is eps11."""
+    c, e, eps = pzt_plate_frame()
+    assert abs(e[2, 4]) == pytest.approx(12.2947)
+    assert eps[2, 2] == pytest.approx(919.1 * EPS0)
+    assert c[4, 4] == pytest.approx(2.1053e10)
+    assert np.allclose(c, c.T)
+
+
+def test_free_stroke_patch_test(plate):
+    """Patch test: the free stroke is exactly d15 V, whatever the mesh (to 0.1 %)."""
+    assert plate["free_stroke_m_per_V"] == pytest.approx(PZT5A["d15"], rel=1e-3)
+
+
+def test_capacitances(plate):
+    """Free eps11_T A/t = 510.6 pF and clamped eps11_S A/t = 271.3 pF within 1 %."""
+    assert plate["capacitance_free_F"] == pytest.approx(1730 * EPS0 * A / T, rel=0.01)
+    assert plate["capacitance_clamped_F"] == pytest.approx(919.1 * EPS0 * A / T, rel=0.01)
+
+
+def test_140N_static_is_softer_than_pure_shear(plate):
+    """Limit: uniform shear (F t / (c55 A) = 199 nm) is the stiffest field the plate can
+    take; the free top edge adds bending, so the FEM displacement is larger, not far."""
+    pure = 140.0 * T / (2.1053e10 * A)
+    assert pure < plate["static_displacement_140N_m"] < 1.3 * pure
+
+
+def test_stack_free_stroke_is_the_plate_s(stack):
+    """Passive electrode plates do not change the free stroke: d15 per volt at the contact."""
+    figures, _ = stack
+    assert figures["free_stroke_m_per_V"] == pytest.approx(PZT5A["d15"], rel=2e-3)
+
+
+def test_reduced_plant_keeps_the_static_gain(stack, tmp_path):
+    """The written plant file, read back by the core, has the full model's DC gain."""
+    figures, reduced = stack
+    doc = pipeline.plant_document(reduced, figures, "coarse")
+    plant = ModalPlant.from_modes(doc["modes"], doc["residual"], 6.54e-5)
+    assert plant.static_gain == pytest.approx(figures["free_stroke_m_per_V"], rel=5e-3)
+
+
+def test_reduced_response_below_resonance(stack):
+    """Reduced against direct harmonic solves of the full model: close below resonance."""
+    figures, _ = stack
+    w = np.array(figures["frf_omega_rad_s"])
+    full = np.array(figures["frf_full_m_per_V"])
+    red = np.array(figures["frf_reduced_m_per_V"])
+    w1 = w.max() / 1.5
+    below = w < 0.9 * w1
+    assert np.max(np.abs(red[below] / full[below] - 1.0)) < 0.02
