@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from inertial_slider_ros.fem import models as fm
 from inertial_slider_ros.fem import pipeline
 from inertial_slider_ros.fem.materials import EPS0, PZT5A, pzt_plate_frame
 from inertial_slider_ros.physics.plant import ModalPlant

@@ -223,19 +223,29 @@ def _frf_check(model, sc, sel_f, f_v, red, points=14):
     damp = 1.0 + 2j * DAMPING_RATIO
     wn, phi, b = red["frequency_rad_s"], red["contact_gain"], red["voltage_gain"]
     full, reduced = [], []
+    n_all = sc.n + sc.interior.size
+    static = sp.bmat([[kuu, kup], [kup.T, -kpp]], format="csr")
+    mass = sp.block_diag([sc.mass, sp.csr_matrix((sc.interior.size,) * 2)], format="csr")
+
+    def precondition(v):
+        # the static coupled matrix, already factorised, as preconditioner
+        return (sc.lu.solve(np.ascontiguousarray(v.real))
+                + 1j * sc.lu.solve(np.ascontiguousarray(v.imag))) / damp
+    pre = spla.LinearOperator((n_all, n_all), matvec=precondition, dtype=complex)
     for w in omegas:
-        a = sp.bmat([[kuu * damp - w ** 2 * sc.mass, kup * damp],
-                     [kup.T * damp, -kpp * damp]], format="csc")
-        rhs = np.concatenate([f_v * damp, np.zeros(sc.interior.size)])
-        x = spla.splu(a).solve(rhs.astype(complex))
+        a = (static * damp - (w ** 2) * mass).astype(complex)
+        rhs = np.concatenate([f_v * damp, np.zeros(sc.interior.size)]).astype(complex)
+        x, info = spla.gmres(a, rhs, M=pre, rtol=1e-10, restart=80, maxiter=40)
+        if info != 0:
+            raise RuntimeError(f"harmonic solve at {w / 2 / np.pi:.0f} Hz did not converge")
         full.append(sel_f @ x[:sc.n])
         # residual (static) terms act unchanged across the band
         reduced.append(np.sum(phi * b * damp / (wn ** 2 * damp - w ** 2))
                        + red["residual_voltage"])
     full, reduced = np.array(full), np.array(reduced)
     err = np.abs(reduced - full) / np.abs(full)
-    log(f"stack: reduced FRF against {omegas.size} direct harmonic solves, max error "
-        f"{err.max() * 100:.3f} %")
+    log(f"stack: reduced FRF against {omegas.size} harmonic solves of the full model, max "
+        f"error {err.max() * 100:.3f} %")
     return {"frf_omega_rad_s": omegas.tolist(), "frf_full_m_per_V": np.abs(full).tolist(),
             "frf_reduced_m_per_V": np.abs(reduced).tolist(),
             "frf_max_error": float(err.max())}

@@ -14,6 +14,8 @@ import array
 import math
 import time
 
+import numpy as np
+
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
@@ -42,6 +44,9 @@ def parameter_specs():
                                      read_only=True),
         "publish_rate": ParameterSpec(1000.0, "joint state rate (Hz of plant time)", 1.0,
                                       20000.0),
+        "update_rate": ParameterSpec(250.0, "how often the plant catches up with the clock "
+                                     "(Hz); states due since the last update are published "
+                                     "together", 1.0, 20000.0),
         "latency": ParameterSpec(20e-3, "jitter buffer: delay before a new stream burst "
                                  "plays (s)", 0.0, 1.0),
         "underrun": ParameterSpec("hold", "what the amplifier outputs when the stream runs "
@@ -93,7 +98,7 @@ class SliderSim(Node):
         self.add_pre_set_parameters_callback(self.count_invalid_parameters)
         self.add_on_set_parameters_callback(self.on_parameters)
         self._restart_clock()
-        self.timer = self.create_timer(1.0 / self.values["publish_rate"], self.on_tick)
+        self.timer = self.create_timer(self._tick_period(), self.on_tick)
         self.diag_timer = self.create_timer(1.0 / self.values["diagnostics_rate"],
                                             self.on_diagnostics)
         self.get_logger().info(
@@ -173,11 +178,11 @@ class SliderSim(Node):
             src.max_voltage = accepted["max_voltage"]
         if "time_scale" in accepted:
             self.wall0 = self._wall() - self.plant_time() / accepted["time_scale"]
-        if "publish_rate" in accepted:
+        if "publish_rate" in accepted or "update_rate" in accepted:
             self.timer.cancel()
             self.destroy_timer(self.timer)
-            self.next_publish = math.ceil(self.plant_time() * accepted["publish_rate"])
-            self.timer = self.create_timer(1.0 / accepted["publish_rate"], self.on_tick)
+            self.next_publish = math.ceil(self.plant_time() * self.values["publish_rate"])
+            self.timer = self.create_timer(self._tick_period(), self.on_tick)
         if "diagnostics_rate" in accepted:
             self.diag_timer.cancel()
             self.destroy_timer(self.diag_timer)
@@ -185,37 +190,68 @@ class SliderSim(Node):
                                                 self.on_diagnostics)
         return result
 
+    def _tick_period(self):
+        return 1.0 / min(self.values["publish_rate"], self.values["update_rate"])
+
+    def _merge_block(self):
+        """Largest block (<= 64 samples) that divides the samples per publish interval."""
+        per = self.source.sample_rate / self.values["publish_rate"]
+        if abs(per - round(per)) > 1e-9:
+            return 1
+        per = int(round(per))
+        return max(d for d in range(1, min(64, per) + 1) if per % d == 0)
+
     def on_tick(self):
-        """Advance the plant to the clock and publish the state at each publish instant."""
+        """Advance the plant to the clock; publish the state at each publish instant.
+
+        One integration call per tick: the pieces of all due publish intervals go in
+        together (merged blocks never straddle a publish instant) and the states at the
+        instants are read from the per-piece output rows.
+        """
         fs = self.source.sample_rate
         rate = self.values["publish_rate"]
         target = (self._wall() - self.wall0) * self.values["time_scale"]
-        published = 0
-        while (self.next_publish / rate) <= target and published < 50:
-            t_pub = self.next_publish / rate
-            n = int(round(t_pub * fs)) - self.samples_done
-            if n > 0:
-                self.sim.advance(self.source.pieces(n))
-                self.samples_done += n
-            self._publish_state()
-            self.next_publish += 1
-            published += 1
-        if published > 2:
-            self.late_updates += 1      # the tick came more than one period late
-        if published == 50 and (self.next_publish / rate) <= target:
-            # far behind (stalled process): resynchronise rather than run away
-            self.wall0 = self._wall() - self.plant_time() / self.values["time_scale"]
-        if self.pub_clock is not None and published:
+        due = int(math.floor(target * rate)) - self.next_publish + 1
+        if due <= 0:
+            return
+        if due > 50:
+            # far behind (a stalled process): resynchronise rather than run away
+            self.late_updates += 1
+            due = 50
+            self.wall0 = self._wall() - ((self.next_publish + due) / rate
+                                         / self.values["time_scale"])
+        elif due > 2 * max(1.0, rate / self.values["update_rate"]):
+            self.late_updates += 1      # the update came more than one period late
+        instants = self.next_publish + np.arange(due)
+        bounds = np.rint(instants / rate * fs).astype(np.int64) - self.samples_done
+        total = int(bounds[-1])
+        if total > 0:
+            rows = self.source.pieces(total, block=self._merge_block())
+            out, _ = self.sim.advance(rows)
+            ends = np.rint(np.cumsum(rows[:, 0]) * fs).astype(np.int64)
+            picks = np.searchsorted(ends, bounds)
+            self.samples_done += total
+        else:
+            out, picks = None, None
+        for j in range(due):
+            if out is None or bounds[j] <= 0:
+                self._publish_snapshot(instants[j] / rate, self.sim.snapshot())
+            else:
+                row = out[min(picks[j], out.shape[0] - 1)]
+                self._publish_snapshot(instants[j] / rate, {
+                    "x_s": row[1], "v_s": row[2], "x_a": row[3], "v_a": row[4],
+                    "F": row[5]})
+        self.next_publish += due
+        if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=self._stamp(self.plant_time())))
 
     def _stamp(self, plant_t):
         ns = self.stamp0 + int(round(plant_t * 1e9))
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
-    def _publish_state(self):
-        snap = self.sim.snapshot()
+    def _publish_snapshot(self, plant_t, snap):
         msg = JointState()
-        msg.header.stamp = self._stamp(self.plant_time())
+        msg.header.stamp = self._stamp(plant_t)
         msg.header.frame_id = "slider_base"
         msg.name = ["slider", "piezo"]
         msg.position = array.array("d", (snap["x_s"], snap["x_a"]))

@@ -161,49 +161,51 @@ class VoltageSource:
         out = self._take_stream(n) if self.mode == "stream" else self._take_setpoint(n)
         return out
 
-    def pieces(self, n, merge_tolerance=1e-6):
+    def pieces(self, n, merge_tolerance=1e-6, block=None):
         """The next n samples as linear pieces for the integrator (continuous with the last).
 
-        Runs of samples that lie on one straight line to within ``merge_tolerance`` volts
+        Aligned blocks of ``block`` samples that lie on one line to within ``merge_tolerance`` V
         (the delay's zeros, a linear rise, a held set-point) become one longer piece: the
         same input to 1e-6 V (6e-16 m of stroke), at a fraction of the integration cost.
         """
         samples = self.take(n)
-        rows = merge_collinear(samples, 1.0 / self.sample_rate, self.output, merge_tolerance)
+        rows = merge_collinear(samples, 1.0 / self.sample_rate, self.output, merge_tolerance,
+                               block or MERGE_BLOCK)
         if samples.size:
             self.output = float(samples[-1])
         return rows
 
 
-def merge_collinear(samples, dt, start_value, tolerance):
-    """Linear pieces through the samples, merged on power-of-two blocks where collinear.
+MERGE_BLOCK = 32   # samples: merged pieces are this long (one more step ladder)
+
+
+def merge_collinear(samples, dt, start_value, tolerance, block=MERGE_BLOCK):
+    """Linear pieces through the samples; aligned blocks that are collinear become one.
 
     A block of m intervals is merged when its interior kinks (second differences d2)
     keep every sample within ``tolerance`` of the chord: the deviation at a sample is a
     sum of kinks weighted by the discrete Green's function, at most (m/4) sum |d2|.
-    Piece lengths are 2^k sample intervals, so the integrator needs few step ladders.
+    Vectorised: this runs at every tick of the simulator node.
     """
     values = np.concatenate(([start_value], np.asarray(samples, dtype=float)))
     n = values.size - 1
-    # kink_sum[j] = sum of |d2| at interior points 1..j
+    if n == 0:
+        return np.empty((0, 7))
     kinks = np.zeros(n + 1)
     if n >= 2:
         kinks[1:n] = np.cumsum(np.abs(values[2:] - 2.0 * values[1:-1] + values[:-2]))
-    rows = []
-    stack = []
-    begin = 0
-    while begin < n:
-        size = 1 << ((n - begin).bit_length() - 1)
-        stack.append((begin, size))
-        begin += size
-    stack.reverse()
-    while stack:
-        i, m = stack.pop()
-        if m > 1 and 0.25 * m * (kinks[i + m - 1] - kinks[i]) > tolerance:
-            half = m // 2
-            stack.append((i + half, m - half))
-            stack.append((i, half))
-            continue
-        v0, v1 = values[i], values[i + m]
-        rows.append((m * dt, v0, (v1 - v0) / (m * dt), 0.0, 0.0, 0.0, 0.0))
-    return np.array(rows).reshape(-1, 7)
+    nb = n // block
+    first = np.arange(nb) * block
+    merged = 0.25 * block * (kinks[first + block - 1] - kinks[first]) <= tolerance
+    single = np.ones(n, dtype=bool)
+    single[:nb * block] = ~np.repeat(merged, block)
+    starts = np.concatenate([np.flatnonzero(single), first[merged]])
+    lengths = np.concatenate([np.ones(single.sum(), dtype=int),
+                              np.full(merged.sum(), block)])
+    order = np.argsort(starts, kind="stable")
+    starts, lengths = starts[order], lengths[order]
+    rows = np.zeros((starts.size, 7))
+    rows[:, 0] = lengths * dt
+    rows[:, 1] = values[starts]
+    rows[:, 2] = (values[starts + lengths] - values[starts]) / rows[:, 0]
+    return rows
