@@ -35,7 +35,7 @@ fm.MESHES.setdefault("stack", (25, 6))
 fm.MESHES.setdefault("stack_fine", (35, 8))
 
 BALL_DIAMETER = 2e-3           # m, the config's slider (two 52100 balls)
-N_MODES = 24                   # computed; the plant keeps those that matter in the band
+N_MODES = 24                   # computed (--modes); the plant keeps those that matter
 DAMPING_RATIO = 0.02           # modal damping written to the plant file (see paper.yaml)
 
 
@@ -142,7 +142,7 @@ def _contact_nodes(model):
     return np.array([top[np.argmin(np.hypot(*(xy - p).T))] for p in points])
 
 
-def stack_figures(mesh, with_frf=True, vtk_dir=None):
+def stack_figures(mesh, with_frf=True, vtk_dir=None, n_modes=None):
     """Stack: modes, free stroke at the contact, reduced plant and its FRF check."""
     t0 = time.perf_counter()
     model = fm.stack_model(STACK_MESH[mesh])
@@ -157,13 +157,13 @@ def stack_figures(mesh, with_frf=True, vtk_dir=None):
     u_v, _, _ = fm.coupled_static(model, 1.0)
     x_v = float(sel @ u_v)
     f_v = sc.stiffness_times(u_v[sc.free_u])
-    freq, vecs = sc.modes(N_MODES)
+    freq, vecs = sc.modes(n_modes or N_MODES)
     phi = vecs.T @ sel_f
     b = vecs.T @ f_v
     # keep the modes that carry the voltage-to-contact path in the band; fold the rest
     # (higher ones, and in-band ones that barely touch the contact) into the residual
     share = np.abs(phi * b / freq ** 2) / abs(x_v)
-    keep = share > 1e-4
+    keep = share > 1e-5
     all_freq, all_vecs = freq, vecs
     freq, vecs, phi, b = freq[keep], vecs[:, keep], phi[keep], b[keep]
     flex = sc.solve(sel_f)                      # unit contact force -> displacements
@@ -286,7 +286,8 @@ def main(args):
     """CLI entry: run the pipeline, write the plant file, print figures."""
     start = time.perf_counter()
     plate = plate_figures(args.mesh)
-    stack, reduced = stack_figures(args.mesh, vtk_dir=args.vtk)
+    stack, reduced = stack_figures(args.mesh, vtk_dir=args.vtk,
+                                   n_modes=getattr(args, "modes", None))
     doc = plant_document(reduced, stack, args.mesh)
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     output = args.output or os.path.join(root, "config", "plant_fem.yaml")

@@ -140,6 +140,29 @@ def _propagate(phi, g, y, u, out):
 
 
 @njit(cache=True, inline='always')
+def _propagate_modal(phi, g, y, u, out):
+    """Set out = phi @ y + g @ u for the sliding system, whose phi is block-diagonal.
+
+    The modes are uncoupled while the slider slides (2 x 2 blocks on (q_i, q_i')) and the
+    slider is a free mass: O(n) instead of O(n^2) for an n-mode plant.
+    """
+    d = y.size
+    n = (d - 2) // 2
+    for i in range(n):
+        j = n + i
+        out[i] = phi[i, i] * y[i] + phi[i, j] * y[j]
+        out[j] = phi[j, i] * y[i] + phi[j, j] * y[j]
+    a, b = d - 2, d - 1
+    out[a] = phi[a, a] * y[a] + phi[a, b] * y[b]
+    out[b] = phi[b, a] * y[a] + phi[b, b] * y[b]
+    for i in range(d):
+        acc = out[i]
+        for k in range(u.size):
+            acc += g[i, k] * u[k]
+        out[i] = acc
+
+
+@njit(cache=True, inline='always')
 def _dot(a, b):
     acc = 0.0
     for i in range(a.size):
@@ -354,7 +377,7 @@ def _slip_step(phi, gv, gf, y0, u, f0, z0, h, s, p, c, y1, w, cnt, cf, res):
     Ideal laws hold the force linearly from F0 to the implicit F1; LuGre holds it with
     the values that reproduce the step's exact friction moments (see _lugre_moments).
     """
-    _propagate(phi, gv, y0, u, y1)
+    _propagate_modal(phi, gv, y0, u, y1)
     vpred = _dot(c, y1)
     for i in range(y0.size):
         w[i] = gf[i, 0]
@@ -386,7 +409,7 @@ def _step_error(phi_h, gv_h, gf_h, y0, y1, um, fa, fb, z0, h, s, p, c, ym, cf, r
     against those of two half steps.
     """
     f_mid = 0.5 * (fa + fb)
-    _propagate(phi_h, gv_h, y0, um, ym)
+    _propagate_modal(phi_h, gv_h, y0, um, ym)
     for i in range(y0.size):
         ym[i] += gf_h[i, 0] * fa + gf_h[i, 1] * f_mid
     vm = _dot(c, ym)
