@@ -33,7 +33,7 @@ docs: $(STAMP)
 	$(CLI) sweep config/paper.yaml --param slider_mass --start 1e-5 --stop 1e-2 --points 16 --plot docs/sweep_slider_mass.png
 
 plant: $(STAMP)
-	$(VENV)/bin/inertial-slider fem --mesh paper --output config/plant_fem.yaml
+	$(VENV)/bin/inertial-slider fem --mesh paper --modes 60 --output config/plant_fem.yaml --plot docs/fem_frf_paper.png --json > docs/fem_paper.json
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

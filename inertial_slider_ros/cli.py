@@ -274,8 +274,8 @@ def build_parser():
                    "(default config/plant_fem.yaml)")
     p.add_argument("--vtk", metavar="DIR", help="write deformation and mode shapes for ParaView")
     p.add_argument("--plot", metavar="FILE.png", help="full against reduced frequency response")
-    p.add_argument("--modes", type=_positive_int, default=24,
-                   help="short-circuit modes to compute (default 24; the plant keeps those "
+    p.add_argument("--modes", type=_positive_int, default=60,
+                   help="short-circuit modes to compute (default 60; the plant keeps those "
                         "that carry the voltage-to-contact path)")
     p.set_defaults(func=cmd_fem)
     return parser

@@ -71,3 +71,19 @@ def test_reduced_response_below_resonance(stack):
     w1 = w.max() / 1.5
     below = w < 0.9 * w1
     assert np.max(np.abs(red[below] / full[below] - 1.0)) < 0.02
+
+
+def test_shipped_plant_file_is_the_pipeline_output():
+    """config/plant_fem.yaml names the command that wrote it (make plant reruns it), and
+    the core reading it gets the full model's free stroke back as its DC gain."""
+    import os
+    from conftest import CONFIG
+    from inertial_slider_ros.physics.config import load_config, read_yaml
+    doc = read_yaml(os.path.join(CONFIG, "plant_fem.yaml"))
+    assert doc["provenance"]["created_by"].startswith("inertial-slider fem --mesh paper")
+    assert doc["provenance"]["elements"] > 1000
+    cfg = load_config(os.path.join(CONFIG, "paper_fem.yaml"))
+    plant = cfg.build_plant()
+    assert plant.static_gain == pytest.approx(doc["provenance"]["free_stroke_m_per_V"],
+                                              rel=5e-3)
+    assert plant.static_gain == pytest.approx(PZT5A["d15"], rel=5e-3)

@@ -266,7 +266,7 @@ def _write_vtk(folder, model, sc, u_v, vecs):
     log(f"VTK written to {folder}/stack.vtu")
 
 
-def plant_document(reduced, stack, mesh):
+def plant_document(reduced, stack, mesh, n_modes=None):
     """The plant file's content (INTERFACES.md format)."""
     modes = [{"frequency_hz": float(w / 2 / np.pi), "damping_ratio": DAMPING_RATIO,
               "contact_gain": float(p), "voltage_gain": float(b)}
@@ -278,7 +278,8 @@ def plant_document(reduced, stack, mesh):
             "provenance": {"mesh": f"stack, {mesh} mesh", "elements": stack["elements"],
                            "source": "Cu-Be/PZT-5A/Cu-Be stack, bottom fixed, short-circuit "
                                      "modes, contact = mean of the two ball contacts",
-                           "created_by": f"inertial-slider fem --mesh {mesh}",
+                           "created_by": f"inertial-slider fem --mesh {mesh} --modes "
+                                         f"{n_modes or N_MODES}",
                            "free_stroke_m_per_V": stack["free_stroke_m_per_V"]}}
 
 
@@ -288,7 +289,7 @@ def main(args):
     plate = plate_figures(args.mesh)
     stack, reduced = stack_figures(args.mesh, vtk_dir=args.vtk,
                                    n_modes=getattr(args, "modes", None))
-    doc = plant_document(reduced, stack, args.mesh)
+    doc = plant_document(reduced, stack, args.mesh, getattr(args, "modes", None))
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     output = args.output or os.path.join(root, "config", "plant_fem.yaml")
     with open(output, "w", encoding="utf-8") as handle:
@@ -326,7 +327,7 @@ def _plot_frf(path, stack):
     import matplotlib.pyplot as plt
     f = np.array(stack["frf_omega_rad_s"]) / 2 / np.pi / 1e3
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    ax.semilogy(f, np.abs(stack["frf_full_m_per_V"]) * 1e12, "o", label="full FEM (direct)")
+    ax.semilogy(f, np.abs(stack["frf_full_m_per_V"]) * 1e12, "o", label="full FEM (harmonic solves)")
     ax.semilogy(f, np.abs(stack["frf_reduced_m_per_V"]) * 1e12, "-", label="reduced plant")
     ax.set_xlabel("frequency (kHz)")
     ax.set_ylabel("|contact displacement / V| (pm/V)")

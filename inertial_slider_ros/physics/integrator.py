@@ -431,10 +431,10 @@ def _step_error(phi_h, gv_h, gf_h, y0, y1, um, fa, fb, z0, h, s, p, c, ym, cf, r
 
 
 @njit(cache=True, inline='always')
-def _crossed(y1, s, c, p):
-    """True when a sliding step of an ideal law ends reversed or inside the stick band."""
+def _crossed(y0, y1, s, c, p):
+    """Tell whether a sliding step ends reversed or (Karnopp) enters the stick band."""
     v1 = _dot(c, y1)
-    if p[0] == KARNOPP and abs(v1) < p[6]:
+    if p[0] == KARNOPP and abs(v1) < p[6] and abs(_dot(c, y0)) >= p[6]:
         return True
     return s * v1 <= 0.0
 
@@ -555,7 +555,7 @@ def _run(y, st, cnt, pieces, piece_ladder, lad_m, lad_levels, lad_h0, lad_cap,
                     hold_end if mode == MODE_SMOOTH else force, z, h, sdir, p, c, y1, w,
                     cnt, cf, res)
                 if level < finest:
-                    if mode != MODE_SMOOTH and _crossed(y1, sdir, c, p):
+                    if mode != MODE_SMOOTH and _crossed(y, y1, sdir, c, p):
                         level += 1
                         cnt[1] += 1
                         continue
@@ -576,10 +576,13 @@ def _run(y, st, cnt, pieces, piece_ladder, lad_m, lad_levels, lad_h0, lad_cap,
                     cnt[2] += 1
                 if not ok:
                     cnt[6] += 1
+                event = mode != MODE_SMOOTH and _crossed(y, y1, sdir, c, p)
                 for i in range(d):
                     y[i] = y1[i]
                 force, z, hold_end = f1, z1, fb
-                if mode != MODE_SMOOTH and _crossed(y, sdir, c, p):
+                if p[0] == KARNOPP and abs(_dot(c, y)) < p[6]:
+                    event = True      # inside the band: stick as soon as the contact can
+                if event:
                     fa = _dot(fy, y) + fv * v1
                     if abs(fa) <= f_s:
                         mode = MODE_STICK
