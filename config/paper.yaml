@@ -17,6 +17,8 @@ actuator:
   # (8250 * 5 * 6 * 0.25 mm^3 = 6.19e-5 kg) ...
   mass: 1.1031e-4
   # ... and the pure-shear stiffness c55 A / t = 2.1053e10 * 25e-6 / 0.75e-3 N/m.
+  # (The one-mode reduction of the FEM stack, mode at 333.5 kHz, gives 2.8355e-4 kg and
+  # 1.2449e9 N/m; not used yet: see README, "Open points".)
   stiffness: 7.0177e8
   # Mechanical Q of about 25 for the bonded stack (the ceramic alone has Qm = 75 on the
   # PZT-5A data sheet; the silver-epoxy and cyanoacrylate bonds dissipate more).
