@@ -327,7 +327,8 @@ def _plot_frf(path, stack):
     import matplotlib.pyplot as plt
     f = np.array(stack["frf_omega_rad_s"]) / 2 / np.pi / 1e3
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    ax.semilogy(f, np.abs(stack["frf_full_m_per_V"]) * 1e12, "o", label="full FEM (harmonic solves)")
+    ax.semilogy(f, np.abs(stack["frf_full_m_per_V"]) * 1e12, "o",
+                label="full FEM (harmonic solves)")
     ax.semilogy(f, np.abs(stack["frf_reduced_m_per_V"]) * 1e12, "-", label="reduced plant")
     ax.set_xlabel("frequency (kHz)")
     ax.set_ylabel("|contact displacement / V| (pm/V)")
