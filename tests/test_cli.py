@@ -57,3 +57,22 @@ def test_bad_value_names_the_key(tmp_path):
 def test_bad_cycles():
     proc = run_cli("simulate", PAPER, "--cycles", "0")
     assert proc.returncode == 2 and "--cycles" in proc.stderr
+
+
+def test_fem_json_contract_and_vtk(tmp_path):
+    """inertial-slider fem on the coarse mesh: the contract's JSON keys, a plant file the
+    core reads, and the VTK file for ParaView."""
+    plant = tmp_path / "plant.yaml"
+    proc = run_cli("fem", "--mesh", "coarse", "--json", "--output", str(plant),
+                   "--vtk", str(tmp_path / "vtk"))
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    for key in ("elements", "free_stroke_m_per_V", "static_displacement_140N_m",
+                "peak_displacement_140N_m", "capacitance_free_F", "capacitance_clamped_F"):
+        assert key in data["plate"]
+    assert data["stack"]["modes_hz"] == sorted(data["stack"]["modes_hz"])
+    for key in ("dc_gain_error", "frf_max_error"):
+        assert key in data["reduced"]
+    assert data["wall_time_s"] > 0 and data["peak_memory_bytes"] > 0
+    assert plant.exists() and (tmp_path / "vtk" / "stack.vtu").exists()
+    assert "[fem]" in proc.stderr          # progress on stderr

@@ -163,15 +163,6 @@ def mean_top_ux(model, u):
     return float(u[3 * model.top_nodes].mean())
 
 
-def mechanical_static(model, force):
-    """Purely mechanical static solve (PZT with c^E), bottom fixed."""
-    free_u = _free(model.n_u, model.fixed_u)
-    k = model.mats["kuu"][free_u][:, free_u].tocsc()
-    u = np.zeros(model.n_u)
-    u[free_u] = spla.spsolve(k, force[free_u])
-    return u
-
-
 class ShortCircuit:
     """The stack with both electrodes grounded, interior potentials condensed out.
 
