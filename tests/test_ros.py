@@ -205,3 +205,15 @@ def test_installed_executables_over_dds(tmp_path, offline_step):
     for name in ("slider_sim", "waveform_generator"):
         log = (tmp_path / f"{name}.log").read_text()
         assert "Traceback" not in log, log
+
+
+def test_bad_start_up_parameter_is_one_line(tmp_path):
+    """A node started with an out-of-range parameter exits 2 with one line, no traceback."""
+    import subprocess
+    from inertial_slider_ros.experiment import executable, ros_environment
+    env = ros_environment(_BASE_DOMAIN + 20)
+    proc = subprocess.run([executable("slider_sim"), "--ros-args", "-p", "publish_rate:=-3.0"],
+                          env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stdout + proc.stderr
+    assert "publish_rate" in proc.stdout

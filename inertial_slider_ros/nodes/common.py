@@ -6,6 +6,7 @@ import time
 import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -134,7 +135,10 @@ class Throttle:
 
 
 def spin_node(node_factory, args=None):
-    """Init, spin one node on a SingleThreadedExecutor, shut down cleanly."""
+    """Init, spin one node on a SingleThreadedExecutor, shut down cleanly.
+
+    Returns the exit status: 0, or 2 after one line on a bad start-up parameter/config.
+    """
     rclpy.init(args=args)
     node = None
     try:
@@ -144,7 +148,7 @@ def spin_node(node_factory, args=None):
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:
+    except (ValueError, ParameterException) as exc:
         # a bad parameter or config at start-up: one line, non-zero exit
         print(f"error: {exc}", flush=True)
         return 2

@@ -12,6 +12,7 @@ plant in lock-step with the clock and translates messages.
 
 import array
 import math
+import sys
 import time
 
 import numpy as np
@@ -305,4 +306,4 @@ def main(args=None):
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -9,6 +9,7 @@ change takes effect at the next period boundary.
 
 import array
 import math
+import sys
 import time
 
 import numpy as np
@@ -186,4 +187,4 @@ def main(args=None):
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
