@@ -25,7 +25,8 @@ from inertial_slider_ros.physics.config import default_config_path, load_config 
 from inertial_slider_ros.physics.run import simulate  # noqa: E402
 
 pytestmark = pytest.mark.ros
-_BASE_DOMAIN = 120 + (os.getpid() % 40) * 3
+# domain ids stay within 0..232 (the RTPS port mapping allows no more)
+_BASE_DOMAIN = 100 + (os.getpid() % 30) * 3
 
 
 @pytest.fixture(scope="module")
