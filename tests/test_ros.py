@@ -218,3 +218,25 @@ def test_bad_start_up_parameter_is_one_line(tmp_path):
     assert proc.returncode == 2
     assert "Traceback" not in proc.stdout + proc.stderr
     assert "publish_rate" in proc.stdout
+
+
+@pytest.mark.parametrize("graph", [4], indirect=True)
+def test_publish_clock_stamps_states_with_plant_time(graph):
+    """publish_clock: /clock carries plant time from zero and the joint states are
+    stamped on that clock (time_scale 5: faster than real time)."""
+    from rosgraph_msgs.msg import Clock
+    from inertial_slider_ros.nodes.slider_sim import SliderSim
+    graph.add(SliderSim(context=graph.context, parameter_overrides=[
+        Parameter("publish_clock", value=True), Parameter("time_scale", value=5.0)]))
+    probe = graph.add(rclpy.create_node("probe", context=graph.context))
+    rec = Recording()
+    make_recorder(probe, rec)
+    clock = []
+    probe.create_subscription(Clock, "/clock",
+                              lambda m: clock.append(m.clock.sec + m.clock.nanosec * 1e-9), 50)
+    assert graph.spin(30.0, until=lambda: len(clock) > 20 and len(rec.states) > 50)
+    stamps = np.array([s[0] for s in rec.states])
+    assert stamps[0] < 60.0                      # plant time from zero, not the epoch
+    assert np.all(np.diff(stamps) > 0)
+    assert np.allclose(np.diff(stamps), 1e-3, atol=1e-9)   # 1 kHz of plant time
+    assert max(clock) >= stamps[-1] - 0.1 and all(np.diff(clock) >= 0)
