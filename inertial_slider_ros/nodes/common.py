@@ -9,6 +9,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 #: Reliable, deep queue: losing a drive sample changes the physics.
 COMMAND_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
@@ -137,15 +138,28 @@ class Throttle:
 def spin_node(node_factory, args=None):
     """Init, spin one node on a SingleThreadedExecutor, shut down cleanly.
 
-    Returns the exit status: 0, or 2 after one line on a bad start-up parameter/config.
+    SIGINT and SIGTERM only set a flag that the spin loop checks between callbacks, so
+    the context is shut down by this thread after the last callback, never from the
+    signal while the executor is taking a message (rclpy's own handler races there and
+    can end the process with a RuntimeError). Returns the exit status: 0, or 2 after one
+    line on a bad start-up parameter or config.
     """
-    rclpy.init(args=args)
+    import signal
+    stop = []
+
+    def request_stop(signum, frame):
+        stop.append(signum)
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT,
+                                                                   signal.SIGTERM)}
     node = None
     try:
         node = node_factory()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as exc:
@@ -153,6 +167,8 @@ def spin_node(node_factory, args=None):
         print(f"error: {exc}", flush=True)
         return 2
     finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
