@@ -151,8 +151,8 @@ def spin_node(node_factory, args=None):
         stop.append(signum)
 
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT,
-                                                                   signal.SIGTERM)}
+    previous = {sig: signal.signal(sig, request_stop)
+                for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
         node = node_factory()
