@@ -13,8 +13,9 @@ Sign convention: ``F`` is the friction force that opposes a positive relative ve
 
 The four ideal-stick laws are integrated as a hybrid system (a stuck state with its own
 equations); LuGre is smooth and integrated as one stiff system. This module holds the
-parameters and the plain-Python force laws; the compiled kernel in
-:mod:`inertial_slider_ros.physics.integrator` evaluates the same formulas.
+parameters; the compiled kernel in :mod:`inertial_slider_ros.physics.integrator`
+evaluates the laws, and :mod:`inertial_slider_ros.physics.reference` writes them again
+the plain way for the independent baseline.
 """
 
 from dataclasses import dataclass
@@ -77,19 +78,3 @@ class Friction:
     def presliding_distance(self, normal_force: float) -> float:
         """Steady LuGre bristle deflection F_c / sigma0 (m): the scale of pre-sliding."""
         return self.forces(normal_force)[0] / self.sigma0
-
-    def sliding_force(self, v, normal_force: float) -> np.ndarray:
-        """Steady-state sliding force against relative velocity ``v`` (vectorised).
-
-        For LuGre this is the steady curve ``g(v) sgn(v) + sigma2 v``; for the ideal laws
-        the force while sliding. Used for plots and by the reference solver.
-        """
-        v = np.asarray(v, dtype=float)
-        f_c, f_s = self.forces(normal_force)
-        speed = np.abs(v)
-        if self.model in ("coulomb", "karnopp"):
-            level = np.full_like(speed, f_c)
-        else:
-            delta = 2.0 if self.model == "exponential" else self.stribeck_exponent
-            level = f_c + (f_s - f_c) * np.exp(-(speed / self.stribeck_velocity) ** delta)
-        return np.sign(v) * level + self.viscous * v

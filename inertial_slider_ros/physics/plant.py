@@ -167,10 +167,3 @@ class ModalPlant:
         a, b_v, b_f = self.slip_system()
         f_y, f_v = self.stick_force_rows()
         return a + np.outer(b_f, f_y), b_v + b_f * f_v
-
-    def first_frequency_stuck_hz(self) -> float:
-        """Lowest natural frequency with the slider stuck on the contact (Hz)."""
-        a, _ = self.stick_system()
-        n = self.n_modes
-        lam = np.linalg.eigvals(a[:2 * n, :2 * n])
-        return float(np.min(np.abs(lam)) / (2.0 * np.pi))

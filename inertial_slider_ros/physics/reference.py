@@ -19,11 +19,6 @@ from scipy.integrate import solve_ivp
 from .friction import MODEL_ID
 
 
-def _pieces_with_times(pieces):
-    starts = np.concatenate(([0.0], np.cumsum(pieces[:, 0])[:-1]))
-    return starts
-
-
 def _piece_voltage(row, s):
     return (row[1] + row[2] * s + row[3] * s ** 2 + row[4] * s ** 3
             + (row[5] * np.exp(row[6] * s) if row[5] != 0.0 else 0.0))

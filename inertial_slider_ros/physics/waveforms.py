@@ -120,11 +120,6 @@ class Waveform:
                      np.where(tau < self.rise_time + self.drop_time, drop, 0.0))
         return np.where(t < 0.0, 0.0, v)
 
-    def samples(self, sample_rate: float, cycles: int = 1) -> np.ndarray:
-        """The drive sampled at ``sample_rate`` (Hz), ``cycles`` periods, starting at t=0."""
-        n = int(round(self.period * cycles * sample_rate))
-        return self.voltage(np.arange(n) / sample_rate)
-
 
 def piecewise_linear(samples, sample_period: float, start_value: float) -> np.ndarray:
     """Piece rows interpolating a sampled stream linearly.
