@@ -52,7 +52,6 @@ _SCHEMA = {
     "slider": {
         "mass": (True, "float", *_POS, "kg"),
         "preload": (False, "float", *_NONNEG, "N"),
-        "travel": (False, "float", *_POS, "m"),
     },
     "actuator": {
         "model": (True, "choice", ("lumped", "fem"), None, ""),
@@ -173,11 +172,6 @@ class SimConfig:
     def max_voltage(self) -> float:
         """Largest drive voltage magnitude the amplifier and plate accept (V)."""
         return float(self.actuator.get("max_voltage", DEFAULT_MAX_VOLTAGE))
-
-    @property
-    def travel(self) -> float:
-        """Travel range of the slider, end stop to end stop (m); inf if not given."""
-        return float(self.slider.get("travel", math.inf))
 
     def with_shape(self, shape):
         """The same config with another waveform shape."""
