@@ -52,6 +52,7 @@ _SCHEMA = {
     "slider": {
         "mass": (True, "float", *_POS, "kg"),
         "preload": (False, "float", *_NONNEG, "N"),
+        "travel": (False, "float", *_POS, "m"),
     },
     "actuator": {
         "model": (True, "choice", ("lumped", "fem"), None, ""),
@@ -101,6 +102,11 @@ _FRICTION_REQUIRED = {
 #: across their poling direction and are rated lower than along it (PI's PICA shear
 #: actuators: +-250 V on 0.5 mm, i.e. 500 V/mm); the paper drives 300 V = 400 V/mm.
 DEFAULT_MAX_VOLTAGE = 450.0
+
+#: Default travel between the slider's end stops, centred on the start position: 5 mm,
+#: the range of common stick-slip linear stages (attocube ANPx101: 5 mm; SmarAct
+#: SLC-1720: 12 mm).
+DEFAULT_TRAVEL = 5.0e-3
 
 
 def _check_value(section, key, value):
@@ -199,9 +205,14 @@ class SimConfig:
         plant_path = os.path.join(self.base_dir, act["plant_file"])
         return load_plant_file(plant_path, mass, preload)
 
+    @property
+    def travel(self) -> float:
+        """Travel between the end stops (m), centred on the start position."""
+        return float(self.slider.get("travel", DEFAULT_TRAVEL))
+
     def simulator_options(self) -> dict:
         """Keyword arguments for :class:`~inertial_slider_ros.physics.integrator.Simulator`."""
-        return dict(self.simulation)
+        return {**self.simulation, "end_stops": (-0.5 * self.travel, 0.5 * self.travel)}
 
 
 def lumped_plant(act, slider_mass, preload):

@@ -8,6 +8,10 @@ between samples (so a stream at 250 kHz reproduces the 4 us drop exactly). Two i
   runs dry the last value (or zero) is held and the gap is counted;
 - a *set-point* (the voltage topic), followed with a finite slew rate and held.
 
+A chunk may mark the *end of a burst* (``final``): once it has played, the amplifier holds
+its last value as if it were a set-point, with no underrun (a controller's step burst or
+fine ramp, after which nothing is meant to follow).
+
 The last input to arrive chooses which one drives. Bad input never reaches the plate:
 non-finite or malformed chunks are refused, voltages beyond the plate's rating clipped,
 and every event is counted in :attr:`VoltageSource.counts`. No ROS in here.
@@ -60,8 +64,11 @@ class VoltageSource:
         """Stream samples waiting, in seconds."""
         return self._buffered / self.sample_rate
 
-    def push_chunk(self, samples):
-        """Queue stream samples. Returns None if accepted, else the reason for refusal."""
+    def push_chunk(self, samples, final=False):
+        """Queue stream samples. Returns None if accepted, else the reason for refusal.
+
+        ``final``: the burst ends with this chunk; its last value is held afterwards.
+        """
         try:
             arr = np.asarray(samples, dtype=float).ravel()
         except (TypeError, ValueError):
@@ -95,7 +102,7 @@ class VoltageSource:
             self._holding = False
             self._held_run = 0
             self.mode = "stream"
-            self._chunks.append(arr)
+            self._chunks.append((arr, bool(final)))
             self._buffered += arr.size
         return reason
 
@@ -131,7 +138,7 @@ class VoltageSource:
             self._wait -= k
             i += k
         while i < n and self._chunks:
-            chunk = self._chunks[0]
+            chunk, final = self._chunks[0]
             k = min(chunk.size - self._offset, n - i)
             out[i:i + k] = chunk[self._offset:self._offset + k]
             self._offset += k
@@ -140,6 +147,12 @@ class VoltageSource:
             if self._offset == chunk.size:
                 self._chunks.popleft()
                 self._offset = 0
+                if final and not self._chunks:
+                    # the burst is over: hold its last value as a set-point
+                    self.setpoint = float(chunk[-1])
+                    self.mode = "setpoint"
+                    out[i:] = self.setpoint
+                    return out
         if i < n:
             hold = out[i - 1] if i > 0 else self.output
             out[i:] = hold if self.underrun == "hold" else 0.0

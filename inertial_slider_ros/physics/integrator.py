@@ -44,7 +44,7 @@ MODE_SMOOTH = 2   # LuGre: no stick state, one smooth system
 
 #: Counter slots of :attr:`Simulator.counters`.
 COUNTERS = ("accepted", "rejected", "floor", "breakaway", "stick", "reversal", "solver",
-            "evaluations")
+            "evaluations", "end_stop")
 
 #: Columns of the per-piece output rows.
 OUT_COLUMNS = ("t", "x_s", "v_s", "x_a", "v_a", "F", "mode", "V")
@@ -467,13 +467,36 @@ def _ring_speed(y, volts, dvolts, force, ring_w, ring_lag, phi_c, b_v):
     return speed, accel, disp
 
 
+@njit(cache=True, inline='always')
+def _end_stop(y, mode, force, delta, ixs, ivs, xa_row, c, stops, p):
+    """The slider hit an end stop: inelastic impact, it rests against the stop.
+
+    Its outward velocity is lost; a stuck contact whose plate goes on moving starts to
+    slide under the stopped slider (the stop carries the friction force). LuGre's
+    bristles simply see the new relative velocity. Returns (mode, force, delta).
+    """
+    upper = y[ixs] > stops[1]
+    y[ixs] = stops[1] if upper else stops[0]
+    if (y[ivs] > 0.0) == upper and y[ivs] != 0.0:
+        y[ivs] = 0.0
+    if mode == MODE_STICK:
+        vr = _dot(c, y)
+        if vr == 0.0:
+            delta = y[ixs] - _dot(xa_row, y)
+        else:
+            mode = 1 if vr > 0.0 else -1
+            force = _slip_law(vr, float(mode), p)[0]
+    return mode, force, delta
+
+
 @njit(cache=True)
 def _run(y, st, cnt, pieces, piece_ladder, lad_m, lad_levels, lad_h0, lad_cap,
          phi_all, gv_all, gf_all, c, xa_row, va_row, ixs, ivs, fy, fv, p, tol,
-         ring_w, ring_lag, phi_c, b_v, out, trace, trace_dt):
+         ring_w, ring_lag, phi_c, b_v, stops, out, trace, trace_dt):
     """Advance the state through all pieces. st = [t, z, F, delta, mode, trace_count, t_last].
 
-    tol = [atol_x (m), atol_v (m/s), unused, slider mass (kg)]. Returns trace rows.
+    tol = [atol_x (m), atol_v (m/s), unused, slider mass (kg)]; stops = [lower, upper]
+    slider end stops (m). Returns trace rows.
     """
     d = y.size
     y1 = np.empty(d)
@@ -597,6 +620,10 @@ def _run(y, st, cnt, pieces, piece_ladder, lad_m, lad_levels, lad_h0, lad_cap,
                             cnt[5] += 1
                         mode = new
                         force = _slip_law(_dot(c, y), float(mode), p)[0]
+            if y[ixs] < stops[0] or y[ixs] > stops[1]:
+                mode, force, delta = _end_stop(y, mode, force, delta, ixs, ivs, xa_row, c,
+                                               stops, p)
+                cnt[8] += 1
             pos += span
             cnt[0] += 1
             if err < 0.1 and level > 0 and pos % (span << 1) == 0:
@@ -643,12 +670,21 @@ class Simulator:
     ``max_step`` and ``min_step`` bound the ladder.
     """
 
-    def __init__(self, plant, friction, tolerance=1.0, max_step=100e-6, min_step=2e-10):
-        """Set up matrices for ``plant`` (a ModalPlant) and ``friction`` (a Friction)."""
+    def __init__(self, plant, friction, tolerance=1.0, max_step=100e-6, min_step=2e-10,
+                 end_stops=(-math.inf, math.inf)):
+        """Set up matrices for ``plant`` (a ModalPlant) and ``friction`` (a Friction).
+
+        ``end_stops`` = (lower, upper) limits of the slider's travel (m): the slider stops
+        there (an inelastic stop), counted in the ``end_stop`` counter.
+        """
         if not (np.isfinite(tolerance) and tolerance > 0.0):
             raise ValueError("tolerance must be a finite number > 0")
         if not (0.0 < min_step < max_step):
             raise ValueError("need 0 < min_step < max_step")
+        lo, hi = (float(v) for v in end_stops)
+        if math.isnan(lo) or math.isnan(hi) or not lo < 0.0 < hi:
+            raise ValueError(f"end_stops {end_stops!r} must satisfy lower < 0 < upper")
+        self.end_stops = np.array([lo, hi])
         self.plant, self.friction = plant, friction
         self.tolerance, self.max_step, self.min_step = tolerance, max_step, min_step
         self.params = friction.params(plant.normal_force)
@@ -658,9 +694,11 @@ class Simulator:
         self._ixs, self._ivs = 2 * n, 2 * n + 1
         self._fy, self._fv = plant.stick_force_rows()
         # Error bounds on the estimate of each sliding step (one step against two halves):
-        # the slider's velocity 1e-5 m/s and position 1e-10 m; calibrated against the
-        # Radau reference (benchmarks/accuracy.py): about 0.03 % on the paper's step.
-        self._tol = np.array([1e-10 * tolerance, 1e-5 * tolerance, 0.0, plant.slider_mass])
+        # the slider's velocity 1e-5 m/s, calibrated against the Radau reference
+        # (benchmarks/accuracy.py: about 0.05 % on the paper's step), and its position
+        # 1e-12 m: at rest a looser bound (1e-10 m was tried) lets LuGre's bristles creep
+        # numerically by ~2 nm/s, which closed-loop positioning at the nanometre sees.
+        self._tol = np.array([1e-12 * tolerance, 1e-5 * tolerance, 0.0, plant.slider_mass])
         # free vibration of the lightly damped modes limits the step while sliding
         oscillatory = plant.zeta < 0.5
         self._ring_w = np.where(oscillatory, plant.omega, 0.0)
@@ -726,12 +764,19 @@ class Simulator:
             return abs(float(self._rows[0] @ self.y)) < self.friction.stick_velocity
         return self.state[4] == MODE_STICK
 
+    @property
+    def at_end_stop(self) -> int:
+        """+1 / -1 when the slider rests against the upper / lower end stop, else 0."""
+        x = self.y[self._ixs]
+        return 1 if x >= self.end_stops[1] else (-1 if x <= self.end_stops[0] else 0)
+
     def snapshot(self) -> dict:
         """The observable state: positions (m), velocities (m/s), friction force (N)."""
         vrel, x_a, v_a = self._rows
         return {"t": self.time, "x_s": float(self.y[self._ixs]),
                 "v_s": float(self.y[self._ivs]), "x_a": float(x_a @ self.y),
-                "v_a": float(v_a @ self.y), "F": float(self.state[2]), "stuck": self.stuck}
+                "v_a": float(v_a @ self.y), "F": float(self.state[2]), "stuck": self.stuck,
+                "end_stop": self.at_end_stop}
 
     def prepare(self, pieces):
         """Build the step matrices for these pieces' durations (otherwise done lazily)."""
@@ -758,5 +803,5 @@ class Simulator:
                  lad_cap, phi, gv, gf, vrel, x_a, v_a, self._ixs, self._ivs, self._fy,
                  self._fv, self.params, self._tol, self._ring_w,
                  2.0 * self.plant.zeta / self.plant.omega, self.plant.contact_gain,
-                 self.plant.voltage_gain, out, trace, float(trace_dt))
+                 self.plant.voltage_gain, self.end_stops, out, trace, float(trace_dt))
         return out, trace[:n]
