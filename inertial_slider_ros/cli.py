@@ -1,7 +1,9 @@
-"""Command line: ``inertial-slider simulate | compare | sweep | fem``.
+"""Command line: ``inertial-slider simulate | compare | sweep | fem | move | ...``.
 
-Offline runs of the physics core (no ROS needed). ``--help`` on every command; bad input
-exits with status 2 and one line that names the key or option and the allowed range.
+Offline runs of the physics core (no ROS needed); the closed-loop commands (move,
+target-sweep, record, plot) are in :mod:`inertial_slider_ros.cli_control`. ``--help`` on
+every command; bad input exits with status 2 and one line that names the key or option
+and the allowed range.
 """
 
 import argparse
@@ -11,6 +13,7 @@ import sys
 
 import numpy as np
 
+from .cli_control import add_commands, protect_negative_numbers
 from .physics.config import ConfigError, load_config
 from .physics.friction import MODELS
 from .physics.run import run_many, simulate
@@ -278,16 +281,18 @@ def build_parser():
                    help="short-circuit modes to compute (default 60; the plant keeps those "
                         "that carry the voltage-to-contact path)")
     p.set_defaults(func=cmd_fem)
+    add_commands(sub, _finite_float, _positive_int)
     return parser
 
 
 def main(argv=None):
     """Entry point of the ``inertial-slider`` console script."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = parser.parse_args(protect_negative_numbers(argv))
     try:
         return args.func(args)
-    except (ConfigError, CliError, ValueError) as exc:
+    except (ConfigError, CliError, ValueError, OSError) as exc:
         print(f"inertial-slider: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

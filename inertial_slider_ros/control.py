@@ -1,0 +1,550 @@
+"""Closed-loop positioning: coarse stepping towards a target, then fine analog positioning.
+
+This is what the closed-loop controllers of stick-slip positioners do (attocube ECC,
+SmarAct MCS): far from the target the drive makes stick-slip steps (a number of steps
+at a step frequency and amplitude); once the remaining distance is within the plate's
+own stroke, the plate voltage itself positions the stuck slider (fine or "scan" mode).
+No ROS in here: the ``position_controller`` node and the offline loop
+(:func:`run_closed_loop`) drive this same :class:`PositionController`.
+
+The controller's only command is ``("stream", samples, final)``: a burst of drive
+samples at ``sample_rate`` (steps, or a slew-limited ramp of the fine mode); ``final``
+marks the end of a burst, after which the amplifier holds the last value (see
+:class:`~inertial_slider_ros.physics.drive.VoltageSource`). One topic, so nothing can
+overtake anything.
+
+It works in *bursts*: issue one, wait until it has played and the slider has settled,
+measure, decide the next. "Played" is read from the plate-voltage read-back when there is
+one (:meth:`PositionController.observe_voltage`): the plate has held the burst's last
+value for longer than any pause inside it; without a read-back, the burst's nominal end
+plus ``dead_time`` (transport and the simulator's jitter buffer). Times are plant time
+(the joint states' stamps over ROS), so the controller is right at any time scale.
+"""
+
+import math
+from dataclasses import dataclass, field, fields, replace
+
+import numpy as np
+
+from .physics.waveforms import SHAPES, Waveform
+
+#: Controller states (also the values of the state topic).
+STATES = ("idle", "stepping", "fine", "on_target", "failed")
+
+#: The paper's period t_r + t_d + t_D = 12 ms + 4 us + 3 ms -> 66.65 Hz.
+PAPER_STEP_FREQUENCY = 1.0 / (12e-3 + 4e-6 + 3e-3)
+#: The paper's split of the period: rise 12 ms, delay 3 ms (4 : 1).
+PAPER_RISE_FRACTION = 12e-3 / (12e-3 + 3e-3)
+
+
+def vendor_waveform(step_frequency, amplitude, shape="exponential", drop_time=4e-6,
+                    direction=1, rise_fraction=PAPER_RISE_FRACTION):
+    """The stick-slip drive for a step frequency (Hz) and amplitude (V), vendor style.
+
+    Stick-slip drivers are set by step frequency and amplitude; the paper's drive is set
+    by rise, drop and delay times. The period 1/f less the drop is split between rise and
+    delay as in the paper (4 : 1), so ``vendor_waveform(PAPER_STEP_FREQUENCY, 300)`` is
+    the paper's drive (12 ms rise, 4 us drop, 3 ms delay).
+    """
+    if not (math.isfinite(step_frequency) and step_frequency > 0):
+        raise ValueError(f"step_frequency: {step_frequency!r} must be a finite number > 0 Hz")
+    if not 0.0 < rise_fraction <= 1.0:
+        raise ValueError(f"rise_fraction: {rise_fraction!r} must be in (0, 1]")
+    rest = 1.0 / step_frequency - drop_time
+    if rest <= 0.0:
+        raise ValueError(f"step_frequency: {step_frequency:g} Hz leaves no time for the rise "
+                         f"(its period is shorter than the {drop_time:g} s drop)")
+    return Waveform(shape=shape, amplitude=amplitude, rise_time=rise_fraction * rest,
+                    drop_time=drop_time, delay_time=(1.0 - rise_fraction) * rest,
+                    direction=direction)
+
+
+@dataclass
+class ControllerSettings:
+    """Parameters of :class:`PositionController` (SI units); names as the node's."""
+
+    tolerance: float = 1e-9          # m: on target when |target - position| <= this
+    step_frequency: float = PAPER_STEP_FREQUENCY  # Hz: maximum step frequency
+    amplitude: float = 300.0         # V: step amplitude
+    shape: str = "exponential"       # rise shape of the steps
+    drop_time: float = 4e-6          # s
+    stroke_per_volt: float = 5.84e-10  # m/V: the plate's free stroke (fine-mode gain model)
+    fine_voltage: float = 400.0      # V: the fine mode keeps |V| below this
+    fine_gain: float = 0.9           # fraction of the error a fine move corrects
+    fine_slew_rate: float = 2.0e4    # V/s: slow enough that the slider sticks
+    dead_time: float = 0.03          # s: command to measurable effect (transport + buffer)
+    settle_time: float = 0.005       # s: wait after a burst before measuring
+    max_batch_time: float = 0.5      # s: longest burst of steps before measuring again
+    travel_min: float = -2.5e-3      # m: targets outside [travel_min, travel_max] refused
+    travel_max: float = 2.5e-3       # m
+    move_timeout: float = 120.0      # s of plant time before a move fails
+    sensor_resolution: float = 0.0   # m: position read-out quantisation (0: ideal)
+    sample_rate: float = 250000.0    # Hz: the stream's sample rate
+
+    def check(self):
+        """Raise ValueError naming the first setting out of range."""
+        positive = ("tolerance", "step_frequency", "amplitude", "drop_time", "fine_voltage",
+                    "fine_gain", "fine_slew_rate", "max_batch_time", "move_timeout",
+                    "sample_rate")
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "shape":
+                if value not in SHAPES:
+                    raise ValueError(f"shape: {value!r} is not one of {', '.join(SHAPES)}")
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value):
+                raise ValueError(f"{f.name}: {value!r} must be a finite number")
+            if f.name in positive and value <= 0:
+                raise ValueError(f"{f.name}: {value!r} must be > 0")
+        for name in ("dead_time", "settle_time", "sensor_resolution"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name}: {getattr(self, name)!r} must be >= 0")
+        if self.stroke_per_volt == 0:
+            raise ValueError("stroke_per_volt: must be != 0")
+        if not self.fine_gain <= 1.5:
+            raise ValueError(f"fine_gain: {self.fine_gain!r} must be in (0, 1.5]")
+        if not self.travel_min < self.travel_max:
+            raise ValueError(f"travel_min ({self.travel_min:g}) must be below travel_max "
+                             f"({self.travel_max:g})")
+        vendor_waveform(self.step_frequency, self.amplitude, self.shape, self.drop_time)
+        return self
+
+    @classmethod
+    def for_config(cls, config, **changes):
+        """Settings matched to a device config: its stroke, drive shape and travel."""
+        act = config.actuator
+        g = act.get("stroke_per_volt")
+        if g is None:
+            g = config.build_plant().static_gain
+        half = 0.5 * config.travel
+        base = cls(stroke_per_volt=float(g), shape=config.waveform.shape,
+                   amplitude=config.waveform.amplitude, drop_time=config.waveform.drop_time,
+                   fine_voltage=min(400.0, config.max_voltage),
+                   travel_min=-half, travel_max=half)
+        return replace(base, **changes).check()
+
+
+@dataclass
+class Move:
+    """Bookkeeping of one move to a target (what the diagnostics and results report)."""
+
+    target: float
+    start_time: float
+    start_position: float
+    steps: int = 0                   # signed count of stick-slip periods issued
+    bursts: int = 0
+    fine_moves: int = 0
+    settled_time: float = math.nan   # plant time when first found on target
+    error: float = math.nan          # target - position at the last decision
+    reason: str = ""                 # why it failed, if it did
+    history: list = field(default_factory=list)
+
+    @property
+    def settling_time(self) -> float:
+        """Seconds from the target's acceptance to the first on-target measurement."""
+        return self.settled_time - self.start_time
+
+
+class PositionController:
+    """The closed-loop state machine; see the module docstring.
+
+    ``set_target(target, now)`` starts a move (or refuses the target with a reason);
+    ``update(now, position)`` is called with each new measurement and returns the
+    commands to send. ``state`` is one of :data:`STATES`.
+    """
+
+    def __init__(self, settings=None):
+        """Idle at 0 V."""
+        self.settings = (settings or ControllerSettings()).check()
+        self.state = "idle"
+        self.move = None
+        self.volts = 0.0             # the voltage the last command leaves on the plate
+        self.wait_until = -math.inf  # plant time before which no decision is taken
+        self.refused = 0
+        self.last_refusal = ""
+        self.step_estimate = None    # m per period, learnt from the moves
+        self.gain_estimate = None    # m/V in fine mode, learnt
+        self._batch = None           # (position before, steps, volts before) of a burst
+        self._fine = None            # (position before, volts before) of a fine move
+        self._stalled = 0
+        self._reversals = 0
+        self._amplitude_scale = 1.0
+        self._open_left = 0          # open-loop steps still to issue (signed)
+        # read-back of the plate voltage (slider_sim's piezo/voltage_monitor): with it the
+        # controller knows when a burst has played instead of trusting dead_time
+        self.voltage_seen = False
+        self._burst = None           # (final V, must show activity, quiet window s)
+        self._active = False
+        self._quiet_since = -math.inf
+        self._volts_time = -math.inf
+
+    # -- settings --------------------------------------------------------------------------
+    def update_settings(self, **changes):
+        """Change settings (validated, all or nothing); they apply from the next burst."""
+        new = replace(self.settings, **changes).check()
+        if "amplitude" in changes or "step_frequency" in changes or "shape" in changes:
+            self.step_estimate = None
+        self.settings = new
+
+    def waveform(self, direction):
+        """One period of the stepping drive in the given direction."""
+        s = self.settings
+        return vendor_waveform(s.step_frequency, s.amplitude * self._amplitude_scale,
+                               s.shape, s.drop_time, direction)
+
+    def nominal_step(self):
+        """Step estimate before any measurement: the stroke of the amplitude (m)."""
+        wf = self.waveform(1)
+        return abs(self.settings.stroke_per_volt * wf.end_of_rise)
+
+    # -- targets ---------------------------------------------------------------------------
+    def check_target(self, target):
+        """None if the target is acceptable, else the reason for refusing it."""
+        s = self.settings
+        try:
+            value = float(target)
+        except (TypeError, ValueError):
+            return "target is not a number"
+        if not math.isfinite(value):
+            return f"target {value} is NaN or inf"
+        if not s.travel_min <= value <= s.travel_max:
+            return (f"target {value:.9g} m is beyond the travel [{s.travel_min:g}, "
+                    f"{s.travel_max:g}] m")
+        return None
+
+    def set_target(self, target, now, position):
+        """Start a move to ``target`` (m). Returns None, or the reason it was refused.
+
+        A refused target changes nothing: a move under way goes on, an idle controller
+        stays ready for the next target.
+        """
+        reason = self.check_target(target)
+        if reason:
+            return self.refuse(reason)
+        self._open_left = 0
+        self.move = Move(float(target), float(now), float(position))
+        self.state = "stepping"        # the first decision picks stepping or fine
+        self._stalled = 0
+        self._reversals = 0
+        self._amplitude_scale = 1.0
+        return None
+
+    def refuse(self, reason):
+        """Count a refused command; returns the reason."""
+        self.refused += 1
+        self.last_refusal = reason
+        return reason
+
+    def open_loop(self, steps, now):
+        """Open-loop stepping: |steps| periods in the direction of the sign, vendor style.
+
+        Returns None, or the reason the request was refused. Ends a closed-loop move.
+        """
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)):
+            return self.refuse("steps must be a whole number")
+        if steps == 0 or abs(steps) > 10_000_000:
+            return self.refuse(f"steps = {steps}: need 1 <= |steps| <= 1e7")
+        self.move = None
+        self._open_left = int(steps)
+        self.state = "stepping"
+        return None
+
+    def cancel(self):
+        """Stop moving; hold the present voltage (after the burst in flight, if any)."""
+        self.move = None
+        self._open_left = 0
+        self.state = "idle"
+
+    # -- the loop --------------------------------------------------------------------------
+    def measure(self, position):
+        """The position as the sensor reads it (quantised by ``sensor_resolution``)."""
+        res = self.settings.sensor_resolution
+        return round(position / res) * res if res > 0 else float(position)
+
+    def observe_voltage(self, t, volts):
+        """The plate voltage read back at plant time ``t`` (s); optional but better.
+
+        Without it the controller assumes a burst has played ``dead_time`` after its
+        nominal end; with it, it waits until the plate has held the burst's last value
+        for the burst's quiet window, however late the burst started.
+        """
+        self.voltage_seen = True
+        self._volts_time = max(self._volts_time, t)
+        if self._burst is not None and abs(volts - self._burst[0]) > 1e-6:
+            self._active = True
+            self._quiet_since = max(self._quiet_since, t)
+
+    def _burst_played(self, now):
+        if self._burst is None or not self.voltage_seen:
+            return True
+        _, needs_activity, quiet = self._burst
+        if needs_activity and not self._active:
+            # the read-back never showed the burst (lost?): go on after a while
+            return now > self.wait_until + 2.0
+        # the measurement itself (stamped now) must come after the quiet window, and the
+        # read-back must cover it (voltage and position messages can arrive out of step)
+        return now - self._quiet_since >= quiet and self._volts_time >= now
+
+    def update(self, now, position):
+        """Decide on a new measurement (plant time ``now``, position m); returns commands."""
+        if now < self.wait_until or not self._burst_played(now):
+            return []
+        self._burst = None
+        commands = []
+        if self._open_left:
+            return commands + self._open_burst(now)
+        move = self.move
+        if move is None:
+            self.state = "idle"
+            return commands
+        if self.state == "failed":
+            return commands
+        x = self.measure(position)
+        error = move.target - x
+        move.error = error
+        self._learn(x)
+        s = self.settings
+        if now - move.start_time > s.move_timeout:
+            return commands + self._fail(f"no convergence within move_timeout = "
+                                         f"{s.move_timeout:g} s (error {error:.3g} m)")
+        if abs(error) <= s.tolerance:
+            if self.state != "on_target":
+                self.state = "on_target"
+                if math.isnan(move.settled_time):
+                    move.settled_time = now
+            return commands
+        if self.state == "on_target" and abs(error) <= 2.0 * s.tolerance:
+            return commands             # hysteresis: no chatter at the band's edge
+        if self._stalled >= 3:
+            return commands + self._fail(
+                f"no progress in the last 3 bursts (error {error:.3g} m): the slider is "
+                "blocked (an end stop?) or the drive is too weak")
+        g = s.stroke_per_volt if self.gain_estimate is None else self.gain_estimate
+        v_new = self.volts + s.fine_gain * error / g
+        if abs(v_new) <= s.fine_voltage:
+            move.history.append((now, "fine", x, error, v_new))
+            return commands + self._fine_move(now, x, v_new)
+        burst = self._step_burst(now, x, error)
+        move.history.append((now, "steps", x, error, self._batch[1]))
+        return commands + burst
+
+    def _fail(self, reason):
+        self.state = "failed"
+        self.move.reason = reason
+        return []
+
+    def _learn(self, x):
+        """Update the step and fine-gain estimates from the burst that just played."""
+        s = self.settings
+        if self._batch is not None:
+            x0, steps, v0 = self._batch             # steps signed by direction
+            g = s.stroke_per_volt if self.gain_estimate is None else self.gain_estimate
+            moved = (x - x0) + g * v0               # less the ramp of v0 back to zero
+            per = moved / steps                     # > 0 when it went the right way
+            expected = self.step_estimate or self.nominal_step()
+            if per > 0.3 * expected:
+                self.step_estimate = per if self.step_estimate is None \
+                    else 0.5 * (self.step_estimate + per)
+                self._stalled = 0
+            else:
+                self._stalled += 1
+            self._batch = None
+        if self._fine is not None:
+            x0, v0 = self._fine
+            dv = self.volts - v0
+            if abs(dv) > 1.0:                       # enough signal to learn the gain
+                gain = (x - x0) / dv
+                nominal = s.stroke_per_volt
+                if 0.5 * abs(nominal) < abs(gain) < 1.5 * abs(nominal) \
+                        and gain * nominal > 0:
+                    self.gain_estimate = gain
+            self._fine = None
+
+    def _ramp(self, v_from, v_to):
+        """Slew-limited ramp samples from v_from to v_to (excluding v_from)."""
+        s = self.settings
+        n = max(1, int(math.ceil(abs(v_to - v_from) / s.fine_slew_rate * s.sample_rate)))
+        return v_from + (v_to - v_from) * np.arange(1, n + 1) / n
+
+    def _issue(self, now, samples, quiet=0.0):
+        """Schedule the wait for a burst; pad it; remember the voltage to hold after.
+
+        ``quiet`` (s): the longest stretch inside the burst at its final value (a step's
+        delay), which the read-back must outlast before the burst counts as played.
+        """
+        s = self.settings
+        self._watch(now, samples, quiet)
+        self.wait_until = now + samples.size / s.sample_rate + s.settle_time
+        if not self.voltage_seen:
+            self.wait_until += s.dead_time
+        if self.move is not None:
+            self.move.bursts += 1
+        return [("stream", samples, True)]
+
+    def _watch(self, now, samples, quiet):
+        final = float(samples[-1])
+        needs = abs(self.volts - final) > 1e-3 or float(np.max(np.abs(samples - final))) > 1e-3
+        self._burst = (final, needs, self.settings.settle_time + quiet + 1e-3)
+        self._active = False
+        self._quiet_since = now
+        self.volts = final
+
+    def _fine_move(self, now, x, v_new):
+        self.state = "fine"
+        self.move.fine_moves += 1
+        self._fine = (x, self.volts)
+        return self._issue(now, self._ramp(self.volts, v_new))
+
+    def _step_burst(self, now, x, error):
+        direction = 1 if error > 0 else -1
+        if self.move.steps and (self.move.steps > 0) != (direction > 0):
+            self._reversals += 1
+            if self._reversals >= 2:
+                # hopping over the target: smaller steps from now on (vendors do the same)
+                self._amplitude_scale *= 0.7
+                self.step_estimate = None
+                self._reversals = 0
+        self.state = "stepping"
+        step = self.step_estimate or self.nominal_step()
+        if abs(error) <= 3.0 * step:
+            n = round(abs(error) / step)      # the last steps: leave at most half a step
+        else:
+            n = int(0.9 * abs(error) / step)  # far away: stay short of the target
+        n = min(max(n, 1), self._batch_limit())
+        self._batch = (x, direction * n, self.volts)
+        self.move.steps += direction * n
+        return self._issue(now, self._steps_samples(direction, n), self._step_quiet())
+
+    def _step_quiet(self):
+        wf = self.waveform(1)
+        return wf.delay_time + wf.drop_time
+
+    def _batch_limit(self):
+        s = self.settings
+        return max(1, int(s.max_batch_time * s.step_frequency))
+
+    def _steps_samples(self, direction, n):
+        """Samples of n stepping periods, after a ramp back to 0 V if the plate is not at 0."""
+        wf = self.waveform(direction)
+        fs = self.settings.sample_rate
+        one = wf.voltage(np.arange(1, int(round(wf.period * fs)) + 1) / fs)
+        parts = []
+        if abs(self.volts) > 0.0:
+            parts.append(self._ramp(self.volts, 0.0))
+        parts.append(np.tile(one, n))
+        return np.concatenate(parts)
+
+    def _open_burst(self, now):
+        direction = 1 if self._open_left > 0 else -1
+        n = min(abs(self._open_left), self._batch_limit())
+        self._open_left -= direction * n
+        self.state = "stepping"
+        samples = self._steps_samples(direction, n)
+        s = self.settings
+        if self._open_left:
+            # the next burst follows this one without a gap: decide again as it ends
+            self.volts = float(samples[-1])
+            self._burst = None
+            self.wait_until = now + samples.size / s.sample_rate
+            return [("stream", samples, False)]
+        return self._issue(now, samples, self._step_quiet())
+
+    # -- reporting -------------------------------------------------------------------------
+    def status(self):
+        """Key figures for diagnostics (strings keyed by name)."""
+        m = self.move
+        out = {"state": self.state, "voltage_V": f"{self.volts:.3f}",
+               "refused_targets": str(self.refused), "last_refusal": self.last_refusal,
+               "step_estimate_m": "" if self.step_estimate is None
+               else f"{self.step_estimate:.4e}"}
+        if m is not None:
+            out.update({"target_m": f"{m.target:.9e}", "error_m": f"{m.error:.3e}",
+                        "steps": str(m.steps), "fine_moves": str(m.fine_moves),
+                        "settling_time_s": "" if math.isnan(m.settled_time)
+                        else f"{m.settling_time:.4f}",
+                        "failure": m.reason})
+        return out
+
+
+@dataclass
+class MoveResult:
+    """One move of :func:`run_closed_loop`."""
+
+    target: float
+    start_time: float
+    state: str
+    final_position: float
+    final_error: float
+    settling_time: float
+    steps: int
+    fine_moves: int
+    reason: str = ""
+
+    def to_dict(self):
+        """JSON-ready."""
+        return {k: (v if not isinstance(v, float) or math.isfinite(v) else None)
+                for k, v in self.__dict__.items()}
+
+
+#: Columns of a closed-loop recording (offline and over topics).
+RECORD_COLUMNS = ("t_s", "slider_position_m", "piezo_position_m", "voltage_V", "target_m",
+                  "controller_state")
+
+
+def run_closed_loop(config, targets, settings=None, hold_time=0.2, control_period=1e-3,
+                    latency=20e-3, sample_rate=250000.0, progress=None):
+    """Move to each target in turn through the core alone (no ROS), as the nodes would.
+
+    The same :class:`PositionController` and the same simulated amplifier
+    (:class:`~inertial_slider_ros.physics.drive.VoltageSource`, with its jitter buffer of
+    ``latency`` s) as ``position_controller`` and ``slider_sim``; the controller sees the
+    position every ``control_period`` s. Each move ends when the controller is on
+    target or has failed, then ``hold_time`` s pass before the next target.
+    Returns (list of :class:`MoveResult`, recording array with :data:`RECORD_COLUMNS`).
+    """
+    from .physics.drive import VoltageSource
+    from .physics.run import make_simulator
+
+    settings = settings or ControllerSettings.for_config(config, sample_rate=sample_rate)
+    ctrl = PositionController(settings)
+    sim = make_simulator(config)
+    source = VoltageSource(sample_rate, config.max_voltage, latency=latency)
+    n_tick = int(round(control_period * sample_rate))
+    sim.prepare([[1.0 / sample_rate, 0, 0, 0, 0, 0, 0], [32.0 / sample_rate, 0, 0, 0, 0, 0, 0]])
+    rows = []
+    results = []
+    t = 0.0
+    for i, target in enumerate(targets):
+        snap = sim.snapshot()
+        reason = ctrl.set_target(target, t, snap["x_s"])
+        if reason:
+            try:
+                value = float(target)
+            except (TypeError, ValueError):
+                value = math.nan
+            results.append(MoveResult(value, t, "refused", snap["x_s"], math.nan,
+                                      math.nan, 0, 0, reason))
+            continue
+        move = ctrl.move
+        end_hold = math.inf
+        while t < end_hold:
+            snap = sim.snapshot()
+            for _, samples, final in ctrl.update(t, snap["x_s"]):
+                for k in range(0, samples.size, source.max_chunk):
+                    source.push_chunk(samples[k:k + source.max_chunk],
+                                      final=final and k + source.max_chunk >= samples.size)
+            if ctrl.state in ("on_target", "failed") and end_hold == math.inf:
+                end_hold = t + hold_time
+            out, _ = sim.advance(source.pieces(n_tick))
+            t += n_tick / sample_rate
+            ctrl.observe_voltage(t, out[-1, 7])
+            rows.append((t, out[-1, 1], out[-1, 3], out[-1, 7], move.target,
+                         STATES.index(ctrl.state)))
+        x = sim.snapshot()["x_s"]
+        results.append(MoveResult(move.target, move.start_time, ctrl.state, x,
+                                  move.target - x, move.settling_time, move.steps,
+                                  move.fine_moves, move.reason))
+        if progress:
+            progress(i + 1, len(targets))
+    return results, np.array(rows).reshape(-1, len(RECORD_COLUMNS))
