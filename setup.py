@@ -41,6 +41,7 @@ setup(
             'inertial-slider = inertial_slider_ros.cli:main',
             'slider_sim = inertial_slider_ros.nodes.slider_sim:main',
             'waveform_generator = inertial_slider_ros.nodes.waveform_generator:main',
+            'position_controller = inertial_slider_ros.nodes.position_controller:main',
         ],
     },
 )

@@ -23,3 +23,16 @@ waveform_generator:
     chunk_time: 0.005
     lead_time: 0.05
     continuous: true
+position_controller:
+  ros__parameters:
+    # stroke_per_volt, travel_min/max, shape and amplitude default to the device config's
+    tolerance: 1.0e-9          # m
+    step_frequency: 66.64889   # Hz (the paper's 15.004 ms period)
+    fine_voltage: 400.0        # V
+    fine_slew_rate: 2.0e4      # V/s
+    dead_time: 0.03            # s
+    settle_time: 0.005         # s
+    max_batch_time: 0.5        # s
+    move_timeout: 120.0        # s
+    sensor_resolution: 0.0     # m
+    diagnostics_rate: 2.0      # Hz

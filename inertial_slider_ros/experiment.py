@@ -41,12 +41,51 @@ def executable(name):
 
 
 class Recording:
-    """What a recorder node saw: joint states and diagnostics."""
+    """What a recorder node saw: joint states, voltages, targets, controller states."""
 
     def __init__(self):
         """Empty recording."""
         self.states = []        # (stamp s, x_s, x_a, v_s, effort on slider, wall s)
         self.diagnostics = []   # dicts of the slider_sim status values
+        self.controller = []    # dicts of the position_controller status values
+        self.voltages = []      # (plant time s, V) from piezo/voltage_monitor
+        self.targets = []       # (latest stamp when it arrived, accepted target m)
+        self.modes = []         # (latest stamp when it arrived, controller state)
+
+    def latest_stamp(self):
+        """Stamp of the newest joint state (s), -inf before the first."""
+        return self.states[-1][0] if self.states else -float("inf")
+
+    def rows(self):
+        """The recording as rows of :data:`inertial_slider_ros.recording.COLUMNS`.
+
+        Voltages are matched to the state stamps; targets and controller states hold
+        from the joint-state stamp at which they arrived.
+        """
+        from .control import STATES
+        data = self.array()
+        if data.size == 0:
+            return np.empty((0, 6))
+        t = data[:, 0]
+        out = np.full((t.size, 6), np.nan)
+        out[:, 0], out[:, 1], out[:, 2] = t, data[:, 1], data[:, 2]
+        if self.voltages:
+            v = np.array(self.voltages)
+            order = np.argsort(v[:, 0], kind="stable")
+            out[:, 3] = np.interp(t, v[order, 0], v[order, 1])
+        for col, events, code in ((4, self.targets, float),
+                                  (5, self.modes, lambda s: float(STATES.index(s))
+                                   if s in STATES else -1.0)):
+            if not events:
+                if col == 5:
+                    out[:, 5] = -1.0
+                continue
+            stamps = np.array([e[0] for e in events])
+            values = np.array([code(e[1]) for e in events])
+            idx = np.searchsorted(stamps, t, side="right") - 1
+            out[:, col] = np.where(idx >= 0, values[np.maximum(idx, 0)],
+                                   np.nan if col == 4 else -1.0)
+        return out
 
     def array(self):
         """Joint states as an (n, 6) array."""
@@ -68,8 +107,9 @@ class Recording:
 def make_recorder(node, recording):
     """Attach recording subscriptions to an rclpy node."""
     from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64, Float64MultiArray, String
 
     def on_state(msg):
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -78,18 +118,36 @@ def make_recorder(node, recording):
 
     def on_diag(msg):
         for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
             if status.name.startswith("slider_sim"):
-                recording.diagnostics.append({kv.key: kv.value for kv in status.values})
+                recording.diagnostics.append(values)
+            elif status.name.startswith("position_controller"):
+                recording.controller.append(values)
+
+    def on_volts(msg):
+        pairs = np.asarray(msg.data, dtype=float).reshape(-1, 2)
+        recording.voltages.extend(map(tuple, pairs))
+
+    def on_target(msg):
+        recording.targets.append((recording.latest_stamp(), float(msg.data)))
+
+    def on_mode(msg):
+        recording.modes.append((recording.latest_stamp(), msg.data))
 
     deep = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE)
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
     node.create_subscription(JointState, "slider/joint_states", on_state, deep)
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
+    node.create_subscription(Float64MultiArray, "piezo/voltage_monitor", on_volts, deep)
+    node.create_subscription(Float64, "position_controller/active_target", on_target, latched)
+    node.create_subscription(String, "position_controller/state", on_mode, latched)
 
 
-def start_nodes(env, sim_args=(), gen_args=(), log_dir=None):
-    """Start slider_sim and waveform_generator; returns the Popen objects."""
+def start_nodes(env, sim_args=(), gen_args=(), log_dir=None, second="waveform_generator"):
+    """Start slider_sim and ``second`` (waveform_generator); returns the Popen objects."""
     procs = []
-    for name, extra in (("slider_sim", sim_args), ("waveform_generator", gen_args)):
+    for name, extra in (("slider_sim", sim_args), (second, gen_args)):
         cmd = [executable(name)]
         if extra:
             cmd += ["--ros-args", *extra]
@@ -156,3 +214,128 @@ def run_topic_experiment(duration, domain_id, sim_args=(), gen_args=(), log_dir=
         node.destroy_node()
         rclpy.try_shutdown(context=context)
     return recording, stopped
+
+
+class _Graph:
+    """An in-process rclpy node on its own context, with a recorder attached."""
+
+    def __init__(self, name, recording, domain_id=None):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        if domain_id is not None:
+            os.environ["ROS_DOMAIN_ID"] = str(int(domain_id))
+            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        make_recorder(self.node, recording)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_for(self, seconds, until=None):
+        """Spin for up to ``seconds``; stop early when ``until()`` is true."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.02)
+            if until is not None and until():
+                return True
+        return False
+
+    def close(self):
+        import rclpy
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def run_closed_loop_over_topics(targets, domain_id, hold_time=0.3, sim_args=(),
+                                ctrl_args=(), log_dir=None, move_timeout=120.0,
+                                progress=None):
+    """Closed-loop moves through real nodes: slider_sim and position_controller processes.
+
+    Publishes each target on ``slider/target`` once the previous move has ended (on
+    target or failed, then ``hold_time`` s) and records everything. A target the
+    controller refuses is reported as refused (seen in its diagnostics). Returns
+    (list of move dicts, Recording, [(exit code, stop s)] of the two processes).
+    """
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float64
+
+    env = ros_environment(domain_id)
+    recording = Recording()
+    procs = start_nodes(env, sim_args, ctrl_args, log_dir, second="position_controller")
+    graph = _Graph("closed_loop_experiment", recording, domain_id)
+    pub = graph.node.create_publisher(Float64, "slider/target",
+                                      QoSProfile(depth=10,
+                                                 reliability=ReliabilityPolicy.RELIABLE))
+    moves = []
+
+    def refused_count():
+        last = recording.controller[-1] if recording.controller else {}
+        return int(last.get("refused_targets", 0))
+
+    try:
+        ready = graph.spin_for(60.0, lambda: (recording.states and recording.modes
+                                              and recording.controller
+                                              and pub.get_subscription_count() > 0))
+        if not ready or any(p.poll() is not None for p in procs):
+            raise RuntimeError("slider_sim or position_controller did not come up "
+                               f"(logs in {log_dir})" if log_dir else
+                               "slider_sim or position_controller did not come up")
+        for i, target in enumerate(targets):
+            n_modes, n_refused = len(recording.modes), refused_count()
+            t_pub = recording.latest_stamp()
+            pub.publish(Float64(data=float(target)))
+
+            def ended():
+                new = [m for _, m in recording.modes[n_modes:]]
+                return any(m in ("on_target", "failed") for m in new) \
+                    or refused_count() > n_refused
+
+            graph.spin_for(move_timeout + 5.0, ended)
+            new = recording.modes[n_modes:]
+            done = next(((t, m) for t, m in new if m in ("on_target", "failed")), None)
+            if done is None:
+                moves.append({"target": float(target), "state": "refused" if
+                              refused_count() > n_refused else "timeout",
+                              "reason": (recording.controller[-1].get("last_refusal", "")
+                                         if recording.controller else "")})
+                continue
+            n_diag = len(recording.controller)
+            graph.spin_for(hold_time)
+            graph.spin_for(5.0, lambda: len(recording.controller) > n_diag)
+            data = recording.array()
+            tail = data[data[:, 0] >= data[-1, 0] - 0.05]
+            x = float(np.mean(tail[:, 1]))
+            diag = recording.controller[-1] if recording.controller else {}
+            moves.append({"target": float(target), "state": done[1],
+                          "final_position": x, "final_error": float(target) - x,
+                          "settling_time": done[0] - t_pub, "start_time": t_pub,
+                          "steps": int(diag.get("steps", 0)),
+                          "fine_moves": int(diag.get("fine_moves", 0)),
+                          "controller_settling_time": float(diag.get("settling_time_s")
+                                                            or "nan"),
+                          "reason": diag.get("failure", "")})
+            if progress:
+                progress(i + 1, len(targets))
+    finally:
+        stopped = stop_nodes(procs)
+        graph.close()
+    return moves, recording, stopped
+
+
+def record_topics(duration, domain_id=None, wait=60.0, recording=None):
+    """Record the topics of a running experiment for ``duration`` s from the first state.
+
+    Waits up to ``wait`` s for the first message on slider/joint_states (a simulator that
+    is still starting), then records ``duration`` s of wall-clock time into
+    ``recording`` (a new :class:`Recording` if None), which it returns.
+    """
+    recording = Recording() if recording is None else recording
+    graph = _Graph("experiment_recorder", recording, domain_id)
+    try:
+        if graph.spin_for(wait, lambda: bool(recording.states)):
+            graph.spin_for(duration)
+    finally:
+        graph.close()
+    return recording

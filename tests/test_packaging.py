@@ -40,7 +40,7 @@ def workspace(tmp_path_factory):
 
 def test_executables_land_in_lib_package(workspace):
     """ros2 run looks in lib/<package>: the node executables and the CLI are there."""
-    for exe in ("slider_sim", "waveform_generator", "inertial-slider"):
+    for exe in ("slider_sim", "waveform_generator", "position_controller", "inertial-slider"):
         path = workspace / "lib" / PKG / exe
         assert path.exists() and os.access(path, os.X_OK), path
 

@@ -22,7 +22,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import Trigger
 
 from ..physics.config import DEFAULT_MAX_VOLTAGE, default_config_path, load_config
@@ -33,6 +33,9 @@ from .common import (COMMAND_QOS, STATE_QOS, ParameterSpec, Throttle, declare_al
 
 #: Default stream rate: 250 kHz puts the paper's 4 us drop on exactly one sample interval.
 DEFAULT_SAMPLE_RATE = 250000.0
+#: Label of the first layout dimension of a stream chunk that ends a burst: after it the
+#: amplifier holds the chunk's last value (no underrun). Other chunks say "samples".
+BURST_END_LABEL = "samples_end"
 
 
 def parameter_specs():
@@ -62,6 +65,9 @@ def parameter_specs():
         "publish_clock": ParameterSpec(False, "publish /clock with plant time (for runs "
                                        "faster than real time)", read_only=True),
         "diagnostics_rate": ParameterSpec(2.0, "/diagnostics rate (Hz)", 0.1, 100.0),
+        "publish_voltage": ParameterSpec(True, "publish piezo/voltage_monitor: (stamp s, "
+                                         "plate voltage V) pairs at the joint-state instants",
+                                         read_only=True),
     }
 
 
@@ -92,6 +98,10 @@ class SliderSim(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.pub_clock = (self.create_publisher(Clock, "/clock", 10)
                           if self.values["publish_clock"] else None)
+        self.pub_volts = (self.create_publisher(Float64MultiArray, "piezo/voltage_monitor",
+                                                STATE_QOS)
+                          if self.values["publish_voltage"] else None)
+        self.end_stop_seen = 0                   # end-stop contacts counted at diagnostics
         self.create_subscription(Float64MultiArray, "piezo/voltage_waveform",
                                  self.on_waveform, COMMAND_QOS)
         self.create_subscription(Float64, "piezo/voltage", self.on_setpoint, COMMAND_QOS)
@@ -137,7 +147,8 @@ class SliderSim(Node):
             self.source.counts["rejected_chunks"] += 1
             self._refused("waveform chunk", "layout size does not match the data length")
             return
-        reason = self.source.push_chunk(msg.data)
+        final = bool(layout) and layout[0].label == BURST_END_LABEL
+        reason = self.source.push_chunk(msg.data, final=final)
         if reason:
             self._refused("waveform chunk", reason)
 
@@ -234,14 +245,25 @@ class SliderSim(Node):
             self.samples_done += total
         else:
             out, picks = None, None
+        volts = np.empty(2 * due)
         for j in range(due):
             if out is None or bounds[j] <= 0:
                 self._publish_snapshot(instants[j] / rate, self.sim.snapshot())
+                volts[2 * j + 1] = self.source.output
             else:
                 row = out[min(picks[j], out.shape[0] - 1)]
                 self._publish_snapshot(instants[j] / rate, {
                     "x_s": row[1], "v_s": row[2], "x_a": row[3], "v_a": row[4],
                     "F": row[5]})
+                volts[2 * j + 1] = row[7]
+        if self.pub_volts is not None:
+            volts[0::2] = self.stamp0 * 1e-9 + instants / rate    # the states' stamps
+            msg = Float64MultiArray()
+            msg.layout.dim = [MultiArrayDimension(label="instants", size=due, stride=2 * due),
+                              MultiArrayDimension(label="stamp_s,voltage_V", size=2,
+                                                  stride=2)]
+            msg.data = array.array("d", volts)
+            self.pub_volts.publish(msg)
         self.next_publish += due
         if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=self._stamp(self.plant_time())))
@@ -286,10 +308,21 @@ class SliderSim(Node):
         values.update({k: str(counts[k]) for k in COUNT_NAMES})
         values.update({f"integrator_{k}": str(v) for k, v in
                        zip(("accepted_steps", "rejected_steps"), self.sim.counters[:2])})
+        hits = int(self.sim.counters[8])
+        if hits > self.end_stop_seen or snap["end_stop"]:
+            side = "upper" if snap["x_s"] > 0 else "lower"
+            values["end_stop"] = side
+        else:
+            values["end_stop"] = "none"
+        self.end_stop_seen = hits
+        values["end_stop_contact_steps"] = str(hits)
+        values["travel_m"] = f"{self.config.travel:g}"
         level = DiagnosticStatus.OK
         message = "running"
         if abs(self.rtf - self.values["time_scale"]) > 0.05 * self.values["time_scale"]:
             level, message = DiagnosticStatus.WARN, "plant time does not keep pace"
+        elif values["end_stop"] != "none":
+            level, message = DiagnosticStatus.WARN, f"slider at the {values['end_stop']} end stop"
         elif rejected or counts["clipped_samples"] or counts["underruns"]:
             level, message = DiagnosticStatus.WARN, "inputs refused, clipped or late"
         status = DiagnosticStatus(level=level, name="slider_sim: plant", message=message,

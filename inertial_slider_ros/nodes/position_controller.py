@@ -1,0 +1,280 @@
+"""``position_controller``: closed-loop moves and open-loop stepping over ROS 2 topics.
+
+Subscribes ``slider/target`` (std_msgs/Float64, m: move there in closed loop),
+``position_controller/steps`` (std_msgs/Int64: that many open-loop steps, the sign
+giving the direction), ``slider/joint_states`` (the measured position) and
+``piezo/voltage_monitor`` (the plate voltage read back); drives ``slider_sim`` through
+``piezo/voltage_waveform`` alone: bursts of steps or fine ramps, whose last chunk is
+labelled ``samples_end`` so that its last value is held after it. Publishes its state (idle,
+stepping, fine, on_target, failed) on ``position_controller/state`` (std_msgs/String,
+latched), the target it accepted on ``position_controller/active_target``
+(std_msgs/Float64, latched) and details on ``/diagnostics``. Service ``position_controller/cancel``
+(std_srvs/Trigger). The decisions are the core's
+(:class:`~inertial_slider_ros.control.PositionController`); this node only translates.
+"""
+
+import array
+import math
+import sys
+
+import numpy as np
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray, Int64, MultiArrayDimension, String
+from std_srvs.srv import Trigger
+
+from ..control import ControllerSettings, PositionController
+from ..physics.config import default_config_path, load_config
+from ..physics.waveforms import SHAPES
+from .common import (COMMAND_QOS, STATE_QOS, ParameterSpec, Throttle, declare_all,
+                     spin_node, validate_updates)
+from .slider_sim import BURST_END_LABEL, DEFAULT_SAMPLE_RATE
+
+#: Latched state: a subscriber that joins late gets the current state at once.
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+#: Samples per published stream message (50 ms at 250 kHz).
+CHUNK_SAMPLES = 12500
+
+
+def parameter_specs(defaults):
+    """The node's parameters; ``defaults`` are ControllerSettings for the device."""
+    d = defaults
+    return {
+        "tolerance": ParameterSpec(d.tolerance, "on target when |target - position| <= this "
+                                   "(m)", 1e-12, 1e-3),
+        "step_frequency": ParameterSpec(d.step_frequency, "maximum step frequency (Hz); the "
+                                        "period less the drop is split 4:1 between rise and "
+                                        "delay as in the paper", 0.01, 20000.0),
+        "amplitude": ParameterSpec(d.amplitude, "step amplitude (V)", 0.1, 5000.0),
+        "shape": ParameterSpec(d.shape, "rise shape of the steps", choices=SHAPES),
+        "drop_time": ParameterSpec(d.drop_time, "drop time of a step (s)", 1e-7, 1e-2),
+        "stroke_per_volt": ParameterSpec(d.stroke_per_volt, "the plate's free stroke (m/V), "
+                                         "the fine mode's model", -1e-6, 1e-6),
+        "fine_voltage": ParameterSpec(d.fine_voltage, "fine positioning keeps |V| below this "
+                                      "(V)", 0.1, 5000.0),
+        "fine_gain": ParameterSpec(d.fine_gain, "fraction of the error one fine move "
+                                   "corrects", 0.05, 1.5),
+        "fine_slew_rate": ParameterSpec(d.fine_slew_rate, "slew rate of fine ramps (V/s); "
+                                        "above ~1e5 V/s the slider slips", 1.0, 1e9),
+        "dead_time": ParameterSpec(d.dead_time, "command to measurable effect: transport and "
+                                   "slider_sim's latency (s)", 0.0, 2.0),
+        "settle_time": ParameterSpec(d.settle_time, "wait after a burst before measuring (s)",
+                                     0.0, 2.0),
+        "max_batch_time": ParameterSpec(d.max_batch_time, "longest burst of steps between "
+                                        "measurements (s)", 1e-3, 0.9),
+        "travel_min": ParameterSpec(d.travel_min, "lowest target accepted (m)", -1.0, 1.0),
+        "travel_max": ParameterSpec(d.travel_max, "highest target accepted (m)", -1.0, 1.0),
+        "move_timeout": ParameterSpec(d.move_timeout, "a move fails after this long (s of "
+                                      "plant time)", 0.01, 1e5),
+        "sensor_resolution": ParameterSpec(d.sensor_resolution, "position read-out "
+                                           "quantisation (m); 0 = ideal", 0.0, 1e-6),
+        "sample_rate": ParameterSpec(DEFAULT_SAMPLE_RATE, "stream rate (Hz), shared with "
+                                     "slider_sim", 1e3, 1e7, read_only=True),
+        "diagnostics_rate": ParameterSpec(2.0, "/diagnostics rate (Hz)", 0.1, 100.0),
+    }
+
+
+SETTING_NAMES = tuple(f for f in ControllerSettings.__dataclass_fields__)
+
+
+class PositionControllerNode(Node):
+    """Closed-loop positioning of the simulated slider."""
+
+    def __init__(self, **kwargs):
+        """Read the device, declare parameters, wire topics."""
+        super().__init__("position_controller", **kwargs)
+        path = self.declare_parameter(
+            "config_file", default_config_path(),
+            ParameterSpec("", "device YAML the defaults (stroke, travel, drive shape) come "
+                          "from", read_only=True).descriptor("config_file")).value
+        defaults = ControllerSettings.for_config(load_config(path))
+        self.specs = parameter_specs(defaults)
+        self.values = declare_all(self, self.specs)
+        self.ctrl = PositionController(ControllerSettings(
+            **{k: self.values[k] for k in SETTING_NAMES if k in self.values}))
+        self.throttle = Throttle(1.0)
+        self.rejected_params = 0
+        self.latest = None                     # (plant time s, position m)
+        self.pub_stream = self.create_publisher(Float64MultiArray, "piezo/voltage_waveform",
+                                                COMMAND_QOS)
+        self.pub_state = self.create_publisher(String, "position_controller/state",
+                                               LATCHED_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_target = self.create_publisher(Float64, "position_controller/active_target",
+                                                LATCHED_QOS)
+        self.create_subscription(JointState, "slider/joint_states", self.on_state, STATE_QOS)
+        self.create_subscription(Float64MultiArray, "piezo/voltage_monitor", self.on_voltage,
+                                 STATE_QOS)
+        self.create_subscription(Float64, "slider/target", self.on_target, COMMAND_QOS)
+        self.create_subscription(Int64, "position_controller/steps", self.on_steps,
+                                 COMMAND_QOS)
+        self.create_service(Trigger, "position_controller/cancel", self.on_cancel)
+        self.add_pre_set_parameters_callback(self.count_invalid_parameters)
+        self.add_on_set_parameters_callback(self.on_parameters)
+        self.diag_timer = self.create_timer(1.0 / self.values["diagnostics_rate"],
+                                            self.on_diagnostics)
+        self._published_state = None
+        self._publish_state()
+        self.get_logger().info(
+            f"ready: {defaults.shape} steps at {self.values['step_frequency']:.4g} Hz, "
+            f"{self.values['amplitude']:g} V; tolerance {self.values['tolerance']:g} m; "
+            f"travel [{self.values['travel_min']:g}, {self.values['travel_max']:g}] m")
+
+    # -- inputs ---------------------------------------------------------------------------
+    def on_state(self, msg):
+        """A new measurement: let the controller decide."""
+        if "slider" not in msg.name or not msg.position:
+            return
+        i = list(msg.name).index("slider")
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        x = float(msg.position[i])
+        if not math.isfinite(x):
+            return
+        self.latest = (stamp, x)
+        move = self.ctrl.move
+        seen = len(move.history) if move is not None else 0
+        self._send(self.ctrl.update(stamp, x))
+        if move is not None and len(move.history) > seen:
+            t, kind, pos, err, arg = move.history[-1]
+            what = f"{arg:+d} steps" if kind == "steps" else f"fine ramp to {arg:.2f} V"
+            self.get_logger().debug(f"t={t:.4f} s at {pos:.9g} m, error {err:.3g} m: {what}")
+        self._publish_state()
+
+    def on_voltage(self, msg):
+        """Plate voltage read-back: tells the controller when a burst has played."""
+        data = np.asarray(msg.data, dtype=float)
+        if data.size % 2 or not np.all(np.isfinite(data)):
+            return
+        for t, v in data.reshape(-1, 2):
+            self.ctrl.observe_voltage(float(t), float(v))
+
+    def on_target(self, msg):
+        """Start a closed-loop move, or refuse the target with a reason."""
+        if self.latest is None:
+            self._refuse("target", "no measurement from slider/joint_states yet "
+                         "(is slider_sim running?)")
+            self.ctrl.refused += 1
+            self.ctrl.last_refusal = "no measurement yet"
+            return
+        now, x = self.latest
+        reason = self.ctrl.set_target(msg.data, now, x)
+        if reason:
+            self._refuse("target", reason)
+            return
+        self.get_logger().info(f"moving to {msg.data:.9g} m (from {x:.9g} m)")
+        self.pub_target.publish(Float64(data=float(msg.data)))
+        self._publish_state()
+
+    def on_steps(self, msg):
+        """Open-loop stepping: |n| steps in the direction of n's sign."""
+        if self.latest is None:
+            self._refuse("steps", "no measurement from slider/joint_states yet")
+            return
+        reason = self.ctrl.open_loop(int(msg.data), self.latest[0])
+        if reason:
+            self._refuse("steps", reason)
+            return
+        self.get_logger().info(f"open loop: {msg.data} step(s)")
+        self._publish_state()
+
+    def on_cancel(self, request, response):
+        """Stop the move; the plate keeps its voltage."""
+        self.ctrl.cancel()
+        self._publish_state()
+        response.success = True
+        response.message = f"cancelled; holding {self.ctrl.volts:.3f} V"
+        return response
+
+    def _refuse(self, kind, reason):
+        if self.throttle.ready(kind):
+            self.get_logger().warning(f"refused {kind}: {reason} (counted in /diagnostics)")
+
+    # -- outputs --------------------------------------------------------------------------
+    def _send(self, commands):
+        for _, samples, final in commands:
+            for k in range(0, samples.size, CHUNK_SAMPLES):
+                part = samples[k:k + CHUNK_SAMPLES]
+                last = final and k + CHUNK_SAMPLES >= samples.size
+                msg = Float64MultiArray()
+                msg.layout.dim = [MultiArrayDimension(
+                    label=BURST_END_LABEL if last else "samples", size=part.size,
+                    stride=part.size)]
+                msg.data = array.array("d", part)
+                self.pub_stream.publish(msg)
+
+    def _publish_state(self):
+        if self.ctrl.state != self._published_state:
+            self._published_state = self.ctrl.state
+            self.pub_state.publish(String(data=self.ctrl.state))
+            move = self.ctrl.move
+            if self.ctrl.state == "on_target" and move is not None:
+                self.get_logger().info(f"on target {move.target:.9g} m: error "
+                                       f"{move.error:.3g} m after {move.settling_time:.3f} s")
+            elif self.ctrl.state == "failed" and move is not None:
+                self.get_logger().error(f"move to {move.target:.9g} m failed: {move.reason}")
+
+    # -- parameters -----------------------------------------------------------------------
+    def _check_settings(self, accepted):
+        changes = {k: v for k, v in accepted.items() if k in SETTING_NAMES}
+        try:
+            ControllerSettings(**{**self.ctrl.settings.__dict__, **changes}).check()
+        except (TypeError, ValueError) as exc:
+            return str(exc)
+        return None
+
+    def count_invalid_parameters(self, params):
+        """Count refused updates, including those rclpy's descriptor checks refuse."""
+        result, _ = validate_updates(self.specs, params, extra=self._check_settings)
+        if not result.successful:
+            self.rejected_params += 1
+            self.get_logger().warning(f"parameter update refused: {result.reason}")
+        return params
+
+    def on_parameters(self, params):
+        """Validate run-time changes (all or nothing); they apply from the next burst."""
+        result, accepted = validate_updates(self.specs, params, extra=self._check_settings)
+        if not result.successful:
+            return result
+        self.values.update(accepted)
+        changes = {k: v for k, v in accepted.items() if k in SETTING_NAMES}
+        if changes:
+            self.ctrl.update_settings(**changes)
+        if "diagnostics_rate" in accepted:
+            self.diag_timer.cancel()
+            self.destroy_timer(self.diag_timer)
+            self.diag_timer = self.create_timer(1.0 / accepted["diagnostics_rate"],
+                                                self.on_diagnostics)
+        return result
+
+    def on_diagnostics(self):
+        """State, target, error, steps, settling time, refusals."""
+        values = self.ctrl.status()
+        values["rejected_parameters"] = str(self.rejected_params)
+        values["measured_position_m"] = "" if self.latest is None else f"{self.latest[1]:.9e}"
+        state = self.ctrl.state
+        if state == "failed":
+            level, message = DiagnosticStatus.ERROR, f"move failed: {self.ctrl.move.reason}"
+        elif self.ctrl.refused or self.rejected_params:
+            level, message = DiagnosticStatus.WARN, f"{state}; inputs refused"
+        else:
+            level, message = DiagnosticStatus.OK, state
+        status = DiagnosticStatus(level=level, name="position_controller: move",
+                                  message=message, hardware_id="inertial_slider_sim")
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(arr)
+
+
+def main(args=None):
+    """Console entry point (``ros2 run inertial_slider_ros position_controller``)."""
+    return spin_node(PositionControllerNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
