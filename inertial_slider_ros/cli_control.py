@@ -121,24 +121,31 @@ def run_target_sweep(config, targets, settings, workers=None, progress=None):
     return out
 
 
-def plot_sweep(path, results, tolerance, title):
-    """Final error and settling time against target distance, both directions."""
+def plot_sweep(path, results, tolerance, title, others=None, label="offline core",
+               others_label="over DDS"):
+    """Final error and settling time against target distance, both directions.
+
+    ``others``: a second set of results (the same targets over topics) drawn as markers.
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.8, 6.0), sharex=True)
-    for sign, colour, label in ((1, "#1f5f9f", "forward (+)"), (-1, "#c0392b", "reverse (-)")):
-        rs = [r for r in results if np.sign(r.target) == sign]
-        d = np.array([abs(r.target) for r in rs])
-        err = np.array([abs(r.final_error) for r in rs]) * 1e9
-        settle = np.array([r.settling_time for r in rs])
-        ax1.loglog(d * 1e6, np.maximum(err, 1e-4), "o-" if sign > 0 else "s--", color=colour,
-                   label=label, ms=4)
-        ax2.loglog(d * 1e6, settle, "o-" if sign > 0 else "s--", color=colour, label=label,
-                   ms=4)
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.8, 6.4), sharex=True)
+    sets = [(results, "-", label, 4)] + ([(others, "", others_label, 7)] if others else [])
+    for rset, line, name, size in sets:
+        for sign, colour, direction in ((1, "#1f5f9f", "+"), (-1, "#c0392b", "-")):
+            rs = [r for r in rset if np.sign(r.target) == sign and r.state == "on_target"]
+            d = np.array([abs(r.target) for r in rs])
+            err = np.array([abs(r.final_error) for r in rs]) * 1e9
+            settle = np.array([r.settling_time for r in rs])
+            marker = ("o" if sign > 0 else "s") if line else ("x" if sign > 0 else "+")
+            style = dict(color=colour, ls=line or "none", marker=marker, ms=size,
+                         label=f"{name}, {direction}", lw=1.0)
+            ax1.loglog(d * 1e6, np.maximum(err, 1e-3), **style)
+            ax2.loglog(d * 1e6, settle, **style)
     ax1.axhline(tolerance * 1e9, color="#27ae60", ls=":", label="tolerance")
     ax1.set_ylabel("|final error| (nm)")
-    ax1.legend(fontsize=8)
+    ax1.legend(fontsize=7, ncol=2, loc="best")
     ax1.grid(alpha=0.3, which="both")
     ax2.set_ylabel("settling time (s)")
     ax2.set_xlabel("move distance (um)")
@@ -213,6 +220,7 @@ def cmd_record(args):
     rows = recording.rows()
     write_recording(args.output, rows, {"title": "recorded over ROS 2 topics",
                                         "source": "inertial-slider record",
+                                        "origin_stamp_s": recording.origin(),
                                         "messages": len(recording.states)})
     print(f"{args.output}: {rows.shape[0]} rows, {rows[-1, 0] - rows[0, 0]:.3f} s of plant time")
     return 0

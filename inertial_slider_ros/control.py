@@ -178,6 +178,8 @@ class PositionController:
         self._active = False
         self._quiet_since = -math.inf
         self._volts_time = -math.inf
+        self._played_at = -math.inf  # when the last burst was judged played
+        self._last_now = -math.inf
 
     # -- settings --------------------------------------------------------------------------
     def update_settings(self, **changes):
@@ -271,9 +273,13 @@ class PositionController:
         """
         self.voltage_seen = True
         self._volts_time = max(self._volts_time, t)
-        if self._burst is not None and abs(volts - self._burst[0]) > 1e-6:
-            self._active = True
-            self._quiet_since = max(self._quiet_since, t)
+        if self._burst is not None:
+            if abs(volts - self._burst[0]) > 1e-6:
+                self._active = True
+                self._quiet_since = max(self._quiet_since, t)
+        elif not self._open_left and t > self._played_at and abs(volts - self.volts) > 1e-3:
+            # someone else set the plate (a reset, another node): ramp from what is there
+            self.volts = float(volts)
 
     def _burst_played(self, now):
         if self._burst is None or not self.voltage_seen:
@@ -288,8 +294,16 @@ class PositionController:
 
     def update(self, now, position):
         """Decide on a new measurement (plant time ``now``, position m); returns commands."""
+        if now < self._last_now - 1e-6:
+            # the plant's clock restarted (a reset with publish_clock): forget old times
+            self.wait_until = min(self.wait_until, now)
+            self._volts_time = self._played_at = -math.inf
+            self._quiet_since = now
+        self._last_now = now
         if now < self.wait_until or not self._burst_played(now):
             return []
+        if self._burst is not None:
+            self._played_at = now
         self._burst = None
         commands = []
         if self._open_left:

@@ -56,11 +56,16 @@ class Recording:
         """Stamp of the newest joint state (s), -inf before the first."""
         return self.states[-1][0] if self.states else -float("inf")
 
+    def origin(self):
+        """Stamp of the first joint state (s): the recording's t_s = stamp - origin."""
+        return self.states[0][0] if self.states else 0.0
+
     def rows(self):
         """The recording as rows of :data:`inertial_slider_ros.recording.COLUMNS`.
 
-        Voltages are matched to the state stamps; targets and controller states hold
-        from the joint-state stamp at which they arrived.
+        Time counts from the first joint state (:meth:`origin`). Voltages are matched to
+        the state stamps; targets and controller states hold from the joint-state stamp
+        at which they arrived.
         """
         from .control import STATES
         data = self.array()
@@ -68,7 +73,7 @@ class Recording:
             return np.empty((0, 6))
         t = data[:, 0]
         out = np.full((t.size, 6), np.nan)
-        out[:, 0], out[:, 1], out[:, 2] = t, data[:, 1], data[:, 2]
+        out[:, 0], out[:, 1], out[:, 2] = t - self.origin(), data[:, 1], data[:, 2]
         if self.voltages:
             v = np.array(self.voltages)
             order = np.argsort(v[:, 0], kind="stable")
@@ -250,16 +255,18 @@ class _Graph:
 
 def run_closed_loop_over_topics(targets, domain_id, hold_time=0.3, sim_args=(),
                                 ctrl_args=(), log_dir=None, move_timeout=120.0,
-                                progress=None):
+                                progress=None, reset_between=False):
     """Closed-loop moves through real nodes: slider_sim and position_controller processes.
 
     Publishes each target on ``slider/target`` once the previous move has ended (on
     target or failed, then ``hold_time`` s) and records everything. A target the
-    controller refuses is reported as refused (seen in its diagnostics). Returns
-    (list of move dicts, Recording, [(exit code, stop s)] of the two processes).
+    controller refuses is reported as refused (seen in its diagnostics). With
+    ``reset_between`` every move starts from rest at zero (service slider/reset).
+    Returns (list of move dicts, Recording, [(exit code, stop s)] of the two processes).
     """
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64
+    from std_srvs.srv import Trigger
 
     env = ros_environment(domain_id)
     recording = Recording()
@@ -282,7 +289,22 @@ def run_closed_loop_over_topics(targets, domain_id, hold_time=0.3, sim_args=(),
             raise RuntimeError("slider_sim or position_controller did not come up "
                                f"(logs in {log_dir})" if log_dir else
                                "slider_sim or position_controller did not come up")
+        reset = graph.node.create_client(Trigger, "slider/reset")
+        cancel = graph.node.create_client(Trigger, "position_controller/cancel")
         for i, target in enumerate(targets):
+            if reset_between:
+                # the controller holds its last target against disturbances: cancel first
+                for client in (cancel, reset):
+                    if not client.wait_for_service(timeout_sec=10.0):
+                        raise RuntimeError(f"{client.srv_name} is not available")
+                    future = client.call_async(Trigger.Request())
+                    graph.spin_for(10.0, future.done)
+                n_diag = len(recording.controller)
+                # at rest at zero, and the controller has seen it (states queued before
+                # the reset must not start the next move)
+                graph.spin_for(10.0, lambda: any(
+                    abs(float(d.get("measured_position_m") or "nan")) < 1e-12
+                    for d in recording.controller[n_diag:]))
             n_modes, n_refused = len(recording.modes), refused_count()
             t_pub = recording.latest_stamp()
             pub.publish(Float64(data=float(target)))

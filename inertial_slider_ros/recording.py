@@ -18,7 +18,7 @@ from .control import RECORD_COLUMNS, STATES
 COLUMNS = RECORD_COLUMNS
 #: What each column is (written into the file's header).
 COLUMN_HELP = {
-    "t_s": "plant time (s; the joint states' stamps over ROS)",
+    "t_s": "plant time (s; over ROS: joint-state stamp - origin_stamp_s)",
     "slider_position_m": "slider position x_s (m)",
     "piezo_position_m": "plate top (contact) position x_a (m)",
     "voltage_V": "plate voltage (V)",
@@ -47,7 +47,7 @@ def write_recording(path, rows, meta=None):
         for name in COLUMNS:
             handle.write(f"# column {name}: {COLUMN_HELP[name]}\n")
         handle.write(",".join(COLUMNS) + "\n")
-        np.savetxt(handle, rows, delimiter=",", fmt="%.10g")
+        np.savetxt(handle, rows, delimiter=",", fmt="%.12g")
     return path
 
 

@@ -177,13 +177,17 @@ def test_reset_returns_the_slider_to_zero(graph):
 
 @pytest.mark.parametrize("graph", [3], indirect=True)
 def test_counted_steps_move_the_given_number_of_periods(graph, offline_step):
-    """waveform/steps: -5 runs five periods backwards, then the stream stops."""
+    """waveform/steps: -5 runs five periods backwards, then the stream stops; the drive
+    set vendor style (step_frequency) is the paper's."""
     from inertial_slider_ros.nodes.waveform_generator import WaveformGenerator
     from inertial_slider_ros.nodes.slider_sim import SliderSim
     sim = graph.add(SliderSim(context=graph.context))
-    gen = graph.add(WaveformGenerator(context=graph.context,
-                                      parameter_overrides=[Parameter("continuous",
-                                                                     value=False)]))
+    from inertial_slider_ros.control import PAPER_STEP_FREQUENCY
+    # vendor style: the step frequency sets rise and delay (the paper's at 66.65 Hz)
+    gen = graph.add(WaveformGenerator(context=graph.context, parameter_overrides=[
+        Parameter("continuous", value=False),
+        Parameter("step_frequency", value=PAPER_STEP_FREQUENCY)]))
+    assert gen.waveform.rise_time == pytest.approx(12e-3, rel=1e-9)
     probe = graph.add(rclpy.create_node("probe", context=graph.context))
     steps_pub = probe.create_publisher(Int64, "waveform/steps", COMMAND_QOS)
     assert graph.spin(20.0, until=lambda: steps_pub.get_subscription_count() > 0
@@ -192,6 +196,9 @@ def test_counted_steps_move_the_given_number_of_periods(graph, offline_step):
     graph.spin(5 * 0.015 + 1.5)
     x = sim.sim.snapshot()["x_s"]
     assert x == pytest.approx(-5 * offline_step, rel=0.02)
+    # the last chunk ends the burst: 0 V is held without an underrun
+    assert sim.source.mode == "setpoint" and sim.source.counts["underruns"] == 0
+    assert sim.source.counts["held_samples"] == 0
 
 
 def test_installed_executables_over_dds(tmp_path, offline_step):

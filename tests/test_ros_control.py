@@ -61,8 +61,11 @@ def test_closed_loop_over_dds_agrees_with_the_offline_core(tmp_path):
     _no_traceback(tmp_path)
     diag = rec.last_diagnostics()
     assert int(diag["underruns"]) == 0 and int(diag["rejected_inputs"]) == 0
-    path = write_recording(str(tmp_path / "run.csv"), rec.rows(), {"tolerance_m": tol})
+    path = write_recording(str(tmp_path / "run.csv"), rec.rows(),
+                           {"tolerance_m": tol, "origin_stamp_s": rec.origin()})
     cols, _ = read_recording(path)
+    assert cols["t_s"][0] == 0.0 and np.all(np.diff(cols["t_s"]) > 0)
+    assert np.median(np.diff(cols["t_s"])) == pytest.approx(1e-3, rel=1e-3)   # 1 kHz
     assert np.isfinite(cols["voltage_V"]).all() and np.nanmax(np.abs(cols["voltage_V"])) > 100
     assert np.nanmax(cols["target_m"]) == pytest.approx(10e-6)
     assert {1, 2, 3} <= set(cols["controller_state"].astype(int))

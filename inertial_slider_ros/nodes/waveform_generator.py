@@ -3,8 +3,11 @@
 Samples at ``sample_rate`` (shared with slider_sim), in chunks, kept ``lead_time`` ahead
 of the clock so that the simulator's jitter buffer never runs dry. Continuous by default;
 a message on ``waveform/steps`` (std_msgs/Int64) runs that many periods, the sign giving
-the direction, then the stream stops. Waveform parameters may change at run time; a
-change takes effect at the next period boundary.
+the direction, then the stream stops (its last chunk marked as the end of the burst, so
+the simulator holds 0 V without counting an underrun). In a stick-slip driver's terms:
+``step_frequency`` and ``amplitude`` and a number of steps on ``waveform/steps``.
+Waveform parameters may change at run time; a change takes effect at the next period
+boundary.
 """
 
 import array
@@ -16,9 +19,10 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, Int64, MultiArrayDimension
 
+from ..control import vendor_waveform
 from ..physics.waveforms import SHAPES, Waveform
 from .common import COMMAND_QOS, ParameterSpec, declare_all, spin_node, validate_updates
-from .slider_sim import DEFAULT_SAMPLE_RATE
+from .slider_sim import BURST_END_LABEL, DEFAULT_SAMPLE_RATE
 
 WAVEFORM_KEYS = ("shape", "amplitude", "rise_time", "drop_time", "delay_time", "direction")
 
@@ -32,6 +36,10 @@ def parameter_specs():
         "drop_time": ParameterSpec(4e-6, "t_d (s)", 1e-7, 10.0),
         "delay_time": ParameterSpec(3e-3, "t_D (s)", 0.0, 10.0),
         "direction": ParameterSpec(1, "+1 forward, -1 reverse", -1, 1),
+        "step_frequency": ParameterSpec(0.0, "vendor style: steps per second (Hz); > 0 sets "
+                                        "rise_time and delay_time from it (the period less "
+                                        "the drop, split 4:1 as in the paper); 0 uses them "
+                                        "as given", 0.0, 20000.0),
         "sample_rate": ParameterSpec(DEFAULT_SAMPLE_RATE, "stream rate (Hz), shared with "
                                      "slider_sim", 1e3, 1e7, read_only=True),
         "chunk_time": ParameterSpec(5e-3, "length of one published chunk (s)", 1e-5, 0.5),
@@ -105,8 +113,13 @@ class WaveformGenerator(Node):
                                f"{'continuous' if self.values['continuous'] else 'on demand'}")
 
     @staticmethod
-    def _waveform_from(values):
-        return Waveform(**{k: values[k] for k in WAVEFORM_KEYS})
+    def _waveform_from(values, direction=None):
+        """The drive the parameters describe (vendor-style when step_frequency > 0)."""
+        d = values["direction"] if direction is None else direction
+        if values["step_frequency"] > 0:
+            return vendor_waveform(values["step_frequency"], values["amplitude"],
+                                   values["shape"], values["drop_time"], d)
+        return Waveform(**{**{k: values[k] for k in WAVEFORM_KEYS}, "direction": d})
 
     def _check_waveform(self, accepted):
         merged = {**self.values, **accepted}
@@ -125,7 +138,7 @@ class WaveformGenerator(Node):
             self.get_logger().warning(f"parameter update refused: {result.reason}")
             return result
         self.values.update(accepted)
-        if any(k in accepted for k in WAVEFORM_KEYS):
+        if any(k in accepted for k in WAVEFORM_KEYS + ("step_frequency",)):
             self.waveform = self._waveform_from(self.values)
         if "chunk_time" in accepted:
             self.timer.cancel()
@@ -149,8 +162,7 @@ class WaveformGenerator(Node):
     def _factory(self, direction):
         if direction is None:
             return self.waveform
-        return Waveform(**{**{k: self.values[k] for k in WAVEFORM_KEYS},
-                           "direction": direction * self.values["direction"]})
+        return self._waveform_from(self.values, direction * self.values["direction"])
 
     def on_timer(self):
         """Publish chunks until the stream is lead_time ahead of the clock."""
@@ -170,9 +182,11 @@ class WaveformGenerator(Node):
             if samples.size == 0:
                 self.wall0, self.sent = None, 0     # idle: the next burst starts afresh
                 return
+            last = (not self.values["continuous"] and self.stream.periods_left == 0
+                    and not self.stream.pending)
             msg = Float64MultiArray()
-            msg.layout.dim = [MultiArrayDimension(label="samples", size=samples.size,
-                                                  stride=samples.size)]
+            msg.layout.dim = [MultiArrayDimension(label=BURST_END_LABEL if last else "samples",
+                                                  size=samples.size, stride=samples.size)]
             msg.data = array.array("d", samples)
             self.pub.publish(msg)
             self.sent += samples.size

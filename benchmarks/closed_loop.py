@@ -1,0 +1,138 @@
+"""Closed-loop positioning: the issue's moves and a sweep of targets, offline and over DDS.
+
+    .venv/bin/python benchmarks/closed_loop.py [--config config/paper_fem.yaml]
+        [--points 11] [--skip-topics] [--docs docs]
+
+1. From rest, +10 um then -3.217 um: offline through the core, and through the real
+   slider_sim and position_controller processes over DDS (private ROS domain); final
+   error, settling time and steps side by side; plots of both recordings.
+2. A sweep of targets from rest (log-spaced 10 nm .. 100 um, both directions): offline
+   (parallel processes) and over DDS (slider/reset between moves); table and plot.
+Writes docs/closed_loop.txt, docs/closed_loop_moves.png, docs/closed_loop_moves_topics.png
+and docs/closed_loop_sweep.png.
+"""
+
+import argparse
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+
+from inertial_slider_ros.cli_control import (plot_sweep, run_target_sweep,  # noqa: E402
+                                             sweep_table, sweep_targets)
+from inertial_slider_ros.control import ControllerSettings, MoveResult  # noqa: E402
+from inertial_slider_ros.control import run_closed_loop  # noqa: E402
+from inertial_slider_ros.physics.config import load_config  # noqa: E402
+from inertial_slider_ros.recording import plot_recording, write_recording  # noqa: E402
+
+MOVES = (10e-6, -3.217e-6)
+
+
+def topic_result(m):
+    """A move dict of run_closed_loop_over_topics as a MoveResult."""
+    return MoveResult(m["target"], m.get("start_time", math.nan), m["state"],
+                      m.get("final_position", math.nan), m.get("final_error", math.nan),
+                      m.get("controller_settling_time", math.nan), m.get("steps", 0),
+                      m.get("fine_moves", 0), m.get("reason", ""))
+
+
+def main():
+    """Run everything, print and write the tables and plots."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default=os.path.join(HERE, "..", "config",
+                                                         "paper_fem.yaml"))
+    parser.add_argument("--points", type=int, default=11, help="targets per direction")
+    parser.add_argument("--skip-topics", action="store_true", help="offline only")
+    parser.add_argument("--docs", default=os.path.join(HERE, "..", "docs"))
+    parser.add_argument("--domain", type=int, default=77, help="ROS_DOMAIN_ID for DDS runs")
+    args = parser.parse_args()
+    config = load_config(args.config)
+    settings = ControllerSettings.for_config(config)
+    name = os.path.basename(config.path)
+    lines = [f"Closed-loop positioning on {name} (tolerance {settings.tolerance * 1e9:g} nm, "
+             f"steps {settings.shape} {settings.amplitude:g} V at "
+             f"{settings.step_frequency:.4g} Hz, fine mode within +-{settings.fine_voltage:g} "
+             "V, ideal sensor)", ""]
+
+    t0 = time.perf_counter()
+    offline, rows = run_closed_loop(config, MOVES, settings, hold_time=0.5)
+    wall = time.perf_counter() - t0
+    csv = os.path.join(args.docs, "closed_loop_moves.csv")
+    write_recording(csv, rows, {"title": f"+10 um then -3.217 um on {name}, offline core",
+                                "tolerance_m": settings.tolerance})
+    plot_recording(csv, os.path.join(args.docs, "closed_loop_moves.png"))
+    os.remove(csv)
+    lines += [f"1. From rest: +10 um, then -3.217 um (offline: {rows[-1, 0]:.2f} s of plant "
+              f"time in {wall:.1f} s)", "", "offline core:"]
+    lines += sweep_table(offline).splitlines()[:len(MOVES) + 1]
+    if not args.skip_topics:
+        from inertial_slider_ros.experiment import run_closed_loop_over_topics
+        moves, rec, stopped = run_closed_loop_over_topics(
+            MOVES, args.domain, hold_time=0.5, sim_args=["-p", f"config_file:={config.path}"],
+            ctrl_args=["-p", f"config_file:={config.path}", "-p", "diagnostics_rate:=10.0"])
+        topics = [topic_result(m) for m in moves]
+        csv = os.path.join(args.docs, "closed_loop_moves_topics.csv")
+        write_recording(csv, rec.rows(), {"title": f"+10 um then -3.217 um on {name}, "
+                                          "slider_sim + position_controller over DDS",
+                                          "tolerance_m": settings.tolerance,
+                                          "origin_stamp_s": rec.origin()})
+        plot_recording(csv, os.path.join(args.docs, "closed_loop_moves_topics.png"))
+        os.remove(csv)
+        lines += ["", "over DDS (slider_sim and position_controller processes):"]
+        lines += sweep_table(topics).splitlines()[:len(MOVES) + 1]
+        lines += [f"(exit codes {[c for c, _ in stopped]}; final error = target - mean "
+                  "position over the last 50 ms of a 0.5 s hold)"]
+
+    lines += ["", "what limits the final error (offline, the same two moves):"]
+    for label, change in (("tolerance 10 pm, ideal sensor", {"tolerance": 1e-11}),
+                          ("tolerance 1 nm, sensor quantised to 1 nm",
+                           {"sensor_resolution": 1e-9}),
+                          ("tolerance 5 nm, sensor quantised to 5 nm",
+                           {"tolerance": 5e-9, "sensor_resolution": 5e-9})):
+        res, _ = run_closed_loop(config, MOVES, ControllerSettings.for_config(config, **change),
+                                 hold_time=0.5)
+        lines.append(f"  {label:42s}: " + ", ".join(
+            f"{r.final_error * 1e9:+.4f} nm in {r.settling_time:.3f} s" for r in res))
+
+    targets = sweep_targets(args.points, 10e-9, 100e-6)
+    t0 = time.perf_counter()
+    sweep = run_target_sweep(config, targets, settings)
+    wall = time.perf_counter() - t0
+    lines += ["", f"2. Sweep: {len(targets)} moves from rest, 10 nm .. 100 um, both "
+              f"directions; offline core ({wall:.1f} s wall, 2 processes):"]
+    lines += sweep_table(sweep).splitlines()
+    title = f"closed-loop moves from rest on {name}, tolerance {settings.tolerance * 1e9:g} nm"
+    topics = None
+    if not args.skip_topics:
+        t0 = time.perf_counter()
+        moves, _, stopped = run_closed_loop_over_topics(
+            targets, args.domain + 1, hold_time=0.1, reset_between=True,
+            sim_args=["-p", f"config_file:={config.path}"],
+            ctrl_args=["-p", f"config_file:={config.path}", "-p", "diagnostics_rate:=10.0"])
+        wall = time.perf_counter() - t0
+        topics = [topic_result(m) for m in moves]
+        lines += ["", f"over DDS, slider/reset between moves ({wall:.1f} s wall):"]
+        lines += sweep_table(topics).splitlines()
+        agree = [(a, b) for a, b in zip(sweep, topics)
+                 if a.state == b.state == "on_target"]
+        if agree:
+            ds = [abs(a.steps - b.steps) for a, b in agree]
+            rt = [b.settling_time / a.settling_time for a, b in agree]
+            lines += [f"agreement offline vs DDS over {len(agree)} moves: steps differ by "
+                      f"<= {max(ds)}, settling-time ratio {min(rt):.2f} .. {max(rt):.2f} "
+                      f"(median {np.median(rt):.2f})"]
+    plot_sweep(os.path.join(args.docs, "closed_loop_sweep.png"), sweep, settings.tolerance,
+               title, others=topics)
+    text = "\n".join(lines) + "\n"
+    print(text)
+    with open(os.path.join(args.docs, "closed_loop.txt"), "w", encoding="utf-8") as handle:
+        handle.write(text)
+
+
+if __name__ == "__main__":
+    main()
