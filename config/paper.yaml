@@ -12,14 +12,14 @@ slider:
 
 actuator:
   model: lumped
-  # Analytic anchors (MODEL.md section 1): a third of the plate's mass (linear shear
-  # profile, 7750 * 5 * 5 * 0.75 mm^3 / 3 = 4.84e-5 kg) plus the top electrode
-  # (8250 * 5 * 6 * 0.25 mm^3 = 6.19e-5 kg) ...
-  mass: 1.1031e-4
-  # ... and the pure-shear stiffness c55 A / t = 2.1053e10 * 25e-6 / 0.75e-3 N/m.
-  # (The one-mode reduction of the FEM stack, mode at 333.5 kHz, gives 2.8355e-4 kg and
-  # 1.2449e9 N/m; not used yet: see README, "Open points".)
-  stiffness: 7.0177e8
+  # One-mode reduction of the same FEM stack that config/plant_fem.yaml reduces (paper
+  # mesh; `inertial-slider fem` prints these): its dominant x-shear mode, 333.5 kHz,
+  # normalised at the ball contacts: m_a = 1 / phi^2 ...
+  mass: 2.8355e-4
+  # ... and k_a = omega^2 / phi^2. (The analytic anchors, a third of the plate plus the
+  # top electrode, 1.1031e-4 kg, and the pure shear stiffness c55 A / t = 7.0177e8 N/m,
+  # give a 401 kHz plate; the FEM's electrodes and bonds lower it.)
+  stiffness: 1.2449e9
   # Mechanical Q of about 25 for the bonded stack (the ceramic alone has Qm = 75 on the
   # PZT-5A data sheet; the silver-epoxy and cyanoacrylate bonds dissipate more).
   damping_ratio: 0.02

@@ -35,7 +35,8 @@ def test_compare_json_has_the_four_shapes():
     assert data["paper_order_holds"] is True
 
 
-@pytest.mark.parametrize("command", ["simulate", "compare", "sweep", "fem"])
+@pytest.mark.parametrize("command", ["simulate", "compare", "sweep", "fem", "move",
+                                     "target-sweep", "record", "plot"])
 def test_help(command):
     proc = run_cli(command, "--help")
     assert proc.returncode == 0 and "usage" in proc.stdout
@@ -76,3 +77,47 @@ def test_fem_json_contract_and_vtk(tmp_path):
     assert data["wall_time_s"] > 0 and data["peak_memory_bytes"] > 0
     assert plant.exists() and (tmp_path / "vtk" / "stack.vtu").exists()
     assert "[fem]" in proc.stderr          # progress on stderr
+
+
+def test_move_json_negative_targets_with_units_and_plot(tmp_path):
+    """inertial-slider move: targets in m or with units (negative too), JSON moves, the
+    recording and its plot; `plot` redraws the recording."""
+    rec, png = tmp_path / "move.csv", tmp_path / "move.png"
+    proc = run_cli("move", PAPER, "1.5um", "-0.25um", "--json", "--output", str(rec),
+                   "--plot", str(png))
+    assert proc.returncode == 0, proc.stderr
+    moves = json.loads(proc.stdout)["moves"]
+    assert [m["target"] for m in moves] == pytest.approx([1.5e-6, -0.25e-6])
+    assert all(m["state"] == "on_target" and abs(m["final_error"]) <= 1e-9 for m in moves)
+    assert rec.exists() and png.exists()
+    again = run_cli("plot", str(rec), "--output", str(tmp_path / "again.png"))
+    assert again.returncode == 0 and (tmp_path / "again.png").exists()
+
+
+@pytest.mark.parametrize("args, words", [
+    (["move", PAPER, "nan"], "not a length"),
+    (["move", PAPER, "3parsec"], "not a length"),
+    (["move", PAPER, "1um", "--tolerance", "-1nm"], "tolerance"),
+    (["plot", "no/such.csv"], "no such file"),
+    (["target-sweep", PAPER, "--min", "1um", "--max", "10nm"], "min"),
+])
+def test_closed_loop_commands_refuse_bad_input_in_one_line(args, words):
+    proc = run_cli(*args)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    last = proc.stderr.strip().splitlines()[-1]          # argparse's usage lines come first
+    assert "error:" in last and words in last and "Traceback" not in proc.stderr
+
+
+def test_unreachable_target_exits_1_and_says_why():
+    """A target beyond the travel is refused: the run exits 1 with the reason."""
+    proc = run_cli("move", PAPER, "3mm")
+    assert proc.returncode == 1
+    assert "beyond the travel" in proc.stdout
+
+
+def test_target_sweep_json():
+    proc = run_cli("target-sweep", PAPER, "--points", "2", "--min", "20nm", "--max", "0.5um",
+                   "--json", "--workers", "1")
+    assert proc.returncode == 0, proc.stderr
+    moves = json.loads(proc.stdout)["moves"]
+    assert [m["target"] for m in moves] == pytest.approx([20e-9, 0.5e-6, -20e-9, -0.5e-6])

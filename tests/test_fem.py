@@ -1,11 +1,15 @@
 """FEM pipeline on the coarse mesh, against exact anchors (MODEL.md section 1)."""
 
+import os
+
 import numpy as np
 import pytest
 
 from inertial_slider_ros.fem import pipeline
 from inertial_slider_ros.fem.materials import EPS0, PZT5A, pzt_plate_frame
 from inertial_slider_ros.physics.plant import ModalPlant
+
+from conftest import CONFIG
 
 A, T = 25e-6, 0.75e-3
 
@@ -87,3 +91,19 @@ def test_shipped_plant_file_is_the_pipeline_output():
     assert plant.static_gain == pytest.approx(doc["provenance"]["free_stroke_m_per_V"],
                                               rel=5e-3)
     assert plant.static_gain == pytest.approx(PZT5A["d15"], rel=5e-3)
+
+
+def test_lumped_config_is_the_fem_one_mode_reduction():
+    """Limit: config/paper.yaml's lumped plant is the dominant mode of the shipped FEM plant
+    (m_a = 1/phi^2, k_a = omega^2/phi^2), so the two configs describe one device."""
+    from inertial_slider_ros.fem.pipeline import dominant_mode
+    from inertial_slider_ros.physics.config import load_config
+    fem = load_config(os.path.join(CONFIG, "paper_fem.yaml")).build_plant()
+    lumped = load_config(os.path.join(CONFIG, "paper.yaml")).actuator
+    red = {"contact_gain": fem.contact_gain, "voltage_gain": fem.voltage_gain,
+           "frequency_rad_s": fem.omega}
+    k = dominant_mode(red)
+    phi, w = fem.contact_gain[k], fem.omega[k]
+    assert lumped["mass"] == pytest.approx(1.0 / phi ** 2, rel=1e-3)
+    assert lumped["stiffness"] == pytest.approx(w ** 2 / phi ** 2, rel=1e-3)
+    assert lumped["stroke_per_volt"] == pytest.approx(fem.static_gain, rel=1e-4)
