@@ -4,6 +4,8 @@ Starts ``slider_sim`` and ``waveform_generator`` with their defaults, records
 ``slider/joint_states`` from this (third) process for a few seconds, stops both with
 SIGINT, prints the step table over topics beside the offline core's result for the same
 config and drive, and writes ``out/demo.png`` (slider and plate position against time).
+Then closed loop: ``slider_sim`` and ``position_controller`` move the slider to +10 um and
+back to -3.217 um; the moves beside the offline closed loop, ``out/closed_loop.png``.
 """
 
 import argparse
@@ -51,6 +53,8 @@ def main(argv=None):
     parser.add_argument("--warmup", type=float, default=1.5,
                         help="plant seconds left out at the start (stream settling)")
     parser.add_argument("--plot", default=os.path.join(ROOT, "out", "demo.png"))
+    parser.add_argument("--skip-closed-loop", action="store_true",
+                        help="only the open-loop part")
     args = parser.parse_args(argv)
     from .experiment import run_topic_experiment
 
@@ -99,7 +103,44 @@ def main(argv=None):
     plot(args.plot, data, f"{config.waveform.shape} drive over DDS: mean step "
          f"{topic_mean * 1e9:.2f} nm ({rel * 100:+.3f} % vs offline)")
     print(f"plot: {args.plot}")
-    return 0 if abs(rel) < 0.01 else 1
+    ok = abs(rel) < 0.01
+    if not args.skip_closed_loop:
+        ok = closed_loop(config, domain + 1, log_dir) and ok
+    return 0 if ok else 1
+
+
+def closed_loop(config, domain, log_dir):
+    """+10 um then -3.217 um through slider_sim and position_controller, and offline."""
+    from .control import ControllerSettings, run_closed_loop
+    from .experiment import run_closed_loop_over_topics
+    from .recording import plot_recording, write_recording
+    targets = (10e-6, -3.217e-6)
+    print(f"\ndemo: closed loop, slider_sim + position_controller on ROS_DOMAIN_ID={domain}: "
+          "+10 um, then -3.217 um")
+    moves, rec, stopped = run_closed_loop_over_topics(targets, domain, hold_time=0.3,
+                                                      log_dir=log_dir)
+    offline, _ = run_closed_loop(config, targets, hold_time=0.3)
+    tol = ControllerSettings.for_config(config).tolerance
+    print(f"{'target':>12s} {'':4s}{'error (nm)':>12s} {'settling (s)':>14s}  (over topics | "
+          "offline core)")
+    ok = True
+    for m, r in zip(moves, offline):
+        if m["state"] != "on_target":
+            print(f"{m['target'] * 1e6:+10.3f} um  {m['state']}: {m.get('reason', '')}")
+            ok = False
+            continue
+        print(f"{m['target'] * 1e6:+10.3f} um  {m['final_error'] * 1e9:+7.3f} | "
+              f"{r.final_error * 1e9:+7.3f}  {m['settling_time']:6.3f} | "
+              f"{r.settling_time:6.3f}")
+        ok = ok and abs(m["final_error"]) <= 2 * tol
+    for name, (code, secs) in zip(("slider_sim", "position_controller"), stopped):
+        print(f"{name + ' stop (SIGINT)':28s} {'exit %d in %.2f s' % (code, secs):>14s}")
+    path = os.path.join(log_dir, "closed_loop.csv")
+    write_recording(path, rec.rows(), {"title": "closed loop over DDS: +10 um, -3.217 um",
+                                       "tolerance_m": tol, "origin_stamp_s": rec.origin()})
+    png = plot_recording(path, os.path.join(log_dir, "closed_loop.png"))
+    print(f"recording: {path}\nplot: {png}")
+    return ok
 
 
 if __name__ == "__main__":
