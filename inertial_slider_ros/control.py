@@ -171,7 +171,7 @@ class PositionController:
         self._reversals = 0
         self._amplitude_scale = 1.0
         self._open_left = 0          # open-loop steps still to issue (signed)
-        # read-back of the plate voltage (slider_sim's piezo/voltage_monitor): with it the
+        # read-back of the plate voltage (slider_sim's slider/monitor): with it the
         # controller knows when a burst has played instead of trusting dead_time
         self.voltage_seen = False
         self._burst = None           # (final V, must show activity, quiet window s)

@@ -48,7 +48,7 @@ class Recording:
         self.states = []        # (stamp s, x_s, x_a, v_s, effort on slider, wall s)
         self.diagnostics = []   # dicts of the slider_sim status values
         self.controller = []    # dicts of the position_controller status values
-        self.voltages = []      # (plant time s, V) from piezo/voltage_monitor
+        self.voltages = []      # (stamp s, V) from slider/monitor
         self.targets = []       # (latest stamp when it arrived, accepted target m)
         self.modes = []         # (latest stamp when it arrived, controller state)
 
@@ -129,9 +129,9 @@ def make_recorder(node, recording):
             elif status.name.startswith("position_controller"):
                 recording.controller.append(values)
 
-    def on_volts(msg):
-        pairs = np.asarray(msg.data, dtype=float).reshape(-1, 2)
-        recording.voltages.extend(map(tuple, pairs))
+    def on_monitor(msg):
+        rows = np.asarray(msg.data, dtype=float).reshape(-1, 4)
+        recording.voltages.extend(map(tuple, rows[:, :2]))
 
     def on_target(msg):
         recording.targets.append((recording.latest_stamp(), float(msg.data)))
@@ -144,7 +144,7 @@ def make_recorder(node, recording):
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     node.create_subscription(JointState, "slider/joint_states", on_state, deep)
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
-    node.create_subscription(Float64MultiArray, "piezo/voltage_monitor", on_volts, deep)
+    node.create_subscription(Float64MultiArray, "slider/monitor", on_monitor, deep)
     node.create_subscription(Float64, "position_controller/active_target", on_target, latched)
     node.create_subscription(String, "position_controller/state", on_mode, latched)
 
@@ -282,9 +282,11 @@ def run_closed_loop_over_topics(targets, domain_id, hold_time=0.3, sim_args=(),
         return int(last.get("refused_targets", 0))
 
     try:
-        ready = graph.spin_for(60.0, lambda: (recording.states and recording.modes
-                                              and recording.controller
-                                              and pub.get_subscription_count() > 0))
+        # ready: states flow, and the controller has a measurement and hears targets
+        ready = graph.spin_for(60.0, lambda: (
+            recording.states and recording.modes and recording.controller
+            and recording.controller[-1].get("measured_position_m")
+            and pub.get_subscription_count() > 0))
         if not ready or any(p.poll() is not None for p in procs):
             raise RuntimeError("slider_sim or position_controller did not come up "
                                f"(logs in {log_dir})" if log_dir else

@@ -1,6 +1,7 @@
 """Helpers the nodes share: parameter declaration with ranges, validation, QoS, main()."""
 
 import math
+import os
 import time
 
 import rclpy
@@ -119,6 +120,17 @@ def validate_updates(specs, params, extra=None):
     return SetParametersResult(successful=True), accepted
 
 
+def publish_status(node, publisher, name, level, message, values):
+    """Publish one DiagnosticStatus (values: str -> str) on /diagnostics, stamped now."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    status = DiagnosticStatus(level=level, name=name, message=message,
+                              hardware_id="inertial_slider_sim")
+    status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+    arr = DiagnosticArray(status=[status])
+    arr.header.stamp = node.get_clock().now().to_msg()
+    publisher.publish(arr)
+
+
 class Throttle:
     """Log a kind of event at most once per ``period`` seconds (once per burst)."""
 
@@ -133,6 +145,21 @@ class Throttle:
             self.last[kind] = now
             return True
         return False
+
+
+def make_executor():
+    """SingleThreadedExecutor; rclpy's C++ EventsExecutor with INERTIAL_SLIDER_EXECUTOR=events.
+
+    The events executor (``rclpy.experimental``) halves position_controller's CPU (its
+    Python wait-set rebuild per message is what costs); opt-in while it is experimental.
+    """
+    if os.environ.get("INERTIAL_SLIDER_EXECUTOR") == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+            return EventsExecutor()
+        except ImportError:
+            pass                     # an rclpy without it: the standard executor
+    return SingleThreadedExecutor()
 
 
 def spin_node(node_factory, args=None):
@@ -156,7 +183,7 @@ def spin_node(node_factory, args=None):
     node = None
     try:
         node = node_factory()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.05)

@@ -2,8 +2,8 @@
 
 Subscribes ``slider/target`` (std_msgs/Float64, m: move there in closed loop),
 ``position_controller/steps`` (std_msgs/Int64: that many open-loop steps, the sign
-giving the direction), ``slider/joint_states`` (the measured position) and
-``piezo/voltage_monitor`` (the plate voltage read back); drives ``slider_sim`` through
+giving the direction) and ``slider/monitor`` (slider_sim's batched read-back: stamp,
+plate voltage, slider position, at the joint-state instants); drives ``slider_sim`` through
 ``piezo/voltage_waveform`` alone: bursts of steps or fine ramps, whose last chunk is
 labelled ``samples_end`` so that its last value is held after it. Publishes its state (idle,
 stepping, fine, on_target, failed) on ``position_controller/state`` (std_msgs/String,
@@ -14,15 +14,13 @@ latched), the target it accepted on ``position_controller/active_target``
 """
 
 import array
-import math
 import sys
 
 import numpy as np
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, Int64, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 
@@ -30,8 +28,8 @@ from ..control import ControllerSettings, PositionController
 from ..physics.config import default_config_path, load_config
 from ..physics.waveforms import SHAPES
 from .common import (COMMAND_QOS, STATE_QOS, ParameterSpec, Throttle, declare_all,
-                     spin_node, validate_updates)
-from .slider_sim import BURST_END_LABEL, DEFAULT_SAMPLE_RATE
+                     publish_status, spin_node, validate_updates)
+from .slider_sim import BURST_END_LABEL, DEFAULT_SAMPLE_RATE, MONITOR_COLUMNS
 
 #: Latched state: a subscriber that joins late gets the current state at once.
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -107,8 +105,7 @@ class PositionControllerNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.pub_target = self.create_publisher(Float64, "position_controller/active_target",
                                                 LATCHED_QOS)
-        self.create_subscription(JointState, "slider/joint_states", self.on_state, STATE_QOS)
-        self.create_subscription(Float64MultiArray, "piezo/voltage_monitor", self.on_voltage,
+        self.create_subscription(Float64MultiArray, "slider/monitor", self.on_monitor,
                                  STATE_QOS)
         self.create_subscription(Float64, "slider/target", self.on_target, COMMAND_QOS)
         self.create_subscription(Int64, "position_controller/steps", self.on_steps,
@@ -126,15 +123,16 @@ class PositionControllerNode(Node):
             f"travel [{self.values['travel_min']:g}, {self.values['travel_max']:g}] m")
 
     # -- inputs ---------------------------------------------------------------------------
-    def on_state(self, msg):
-        """A new measurement: let the controller decide."""
-        if "slider" not in msg.name or not msg.position:
+    def on_monitor(self, msg):
+        """New measurements (a batch of instants): read back the voltage, then decide."""
+        data = np.asarray(msg.data, dtype=float)
+        n = len(MONITOR_COLUMNS)
+        if data.size == 0 or data.size % n or not np.all(np.isfinite(data)):
             return
-        i = list(msg.name).index("slider")
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        x = float(msg.position[i])
-        if not math.isfinite(x):
-            return
+        rows = data.reshape(-1, n)
+        for t, volts in rows[:, :2]:
+            self.ctrl.observe_voltage(float(t), float(volts))
+        stamp, x = float(rows[-1, 0]), float(rows[-1, 2])
         self.latest = (stamp, x)
         move = self.ctrl.move
         seen = len(move.history) if move is not None else 0
@@ -145,19 +143,11 @@ class PositionControllerNode(Node):
             self.get_logger().debug(f"t={t:.4f} s at {pos:.9g} m, error {err:.3g} m: {what}")
         self._publish_state()
 
-    def on_voltage(self, msg):
-        """Plate voltage read-back: tells the controller when a burst has played."""
-        data = np.asarray(msg.data, dtype=float)
-        if data.size % 2 or not np.all(np.isfinite(data)):
-            return
-        for t, v in data.reshape(-1, 2):
-            self.ctrl.observe_voltage(float(t), float(v))
-
     def on_target(self, msg):
         """Start a closed-loop move, or refuse the target with a reason."""
         if self.latest is None:
-            self._refuse("target", "no measurement from slider/joint_states yet "
-                         "(is slider_sim running?)")
+            self._refuse("target", "no measurement on slider/monitor yet "
+                         "(is slider_sim running, with publish_monitor?)")
             self.ctrl.refused += 1
             self.ctrl.last_refusal = "no measurement yet"
             return
@@ -173,7 +163,7 @@ class PositionControllerNode(Node):
     def on_steps(self, msg):
         """Open-loop stepping: |n| steps in the direction of n's sign."""
         if self.latest is None:
-            self._refuse("steps", "no measurement from slider/joint_states yet")
+            self._refuse("steps", "no measurement on slider/monitor yet")
             return
         reason = self.ctrl.open_loop(int(msg.data), self.latest[0])
         if reason:
@@ -263,12 +253,7 @@ class PositionControllerNode(Node):
             level, message = DiagnosticStatus.WARN, f"{state}; inputs refused"
         else:
             level, message = DiagnosticStatus.OK, state
-        status = DiagnosticStatus(level=level, name="position_controller: move",
-                                  message=message, hardware_id="inertial_slider_sim")
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        arr = DiagnosticArray(status=[status])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diag.publish(arr)
+        publish_status(self, self.pub_diag, "position_controller: move", level, message, values)
 
 
 def main(args=None):

@@ -3,7 +3,9 @@
 Subscribes ``piezo/voltage_waveform`` (std_msgs/Float64MultiArray, a sample stream at
 ``sample_rate``) and ``piezo/voltage`` (std_msgs/Float64, a held set-point); publishes
 ``slider/joint_states`` (sensor_msgs/JointState, names ``slider`` and ``piezo``) at
-``publish_rate``, ``/diagnostics`` and, with ``publish_clock``, ``/clock``. Service
+``publish_rate``, the same instants batched with the plate voltage on ``slider/monitor``
+(std_msgs/Float64MultiArray, :data:`MONITOR_COLUMNS`), ``/diagnostics`` and, with
+``publish_clock``, ``/clock``. Service
 ``slider/reset`` (std_srvs/Trigger). All physics is the core's
 (:class:`~inertial_slider_ros.physics.integrator.Simulator` and
 :class:`~inertial_slider_ros.physics.drive.VoltageSource`); this node only keeps the
@@ -18,7 +20,7 @@ import time
 import numpy as np
 
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -29,13 +31,16 @@ from ..physics.config import DEFAULT_MAX_VOLTAGE, default_config_path, load_conf
 from ..physics.drive import COUNT_NAMES, VoltageSource
 from ..physics.run import make_simulator
 from .common import (COMMAND_QOS, STATE_QOS, ParameterSpec, Throttle, declare_all,
-                     spin_node, validate_updates)
+                     publish_status, spin_node, validate_updates)
 
 #: Default stream rate: 250 kHz puts the paper's 4 us drop on exactly one sample interval.
 DEFAULT_SAMPLE_RATE = 250000.0
 #: Label of the first layout dimension of a stream chunk that ends a burst: after it the
 #: amplifier holds the chunk's last value (no underrun). Other chunks say "samples".
 BURST_END_LABEL = "samples_end"
+#: Columns of slider/monitor: what a controller needs, batched (one message per update,
+#: rather than one joint state per instant, whose callbacks cost a Python node a core).
+MONITOR_COLUMNS = ("stamp_s", "voltage_V", "slider_position_m", "piezo_position_m")
 
 
 def parameter_specs():
@@ -65,8 +70,9 @@ def parameter_specs():
         "publish_clock": ParameterSpec(False, "publish /clock with plant time (for runs "
                                        "faster than real time)", read_only=True),
         "diagnostics_rate": ParameterSpec(2.0, "/diagnostics rate (Hz)", 0.1, 100.0),
-        "publish_voltage": ParameterSpec(True, "publish piezo/voltage_monitor: (stamp s, "
-                                         "plate voltage V) pairs at the joint-state instants",
+        "publish_monitor": ParameterSpec(True, "publish slider/monitor: rows of (stamp s, "
+                                         "plate voltage V, slider and plate position m) at "
+                                         "the joint-state instants, one message per update",
                                          read_only=True),
     }
 
@@ -98,9 +104,9 @@ class SliderSim(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.pub_clock = (self.create_publisher(Clock, "/clock", 10)
                           if self.values["publish_clock"] else None)
-        self.pub_volts = (self.create_publisher(Float64MultiArray, "piezo/voltage_monitor",
-                                                STATE_QOS)
-                          if self.values["publish_voltage"] else None)
+        self.pub_monitor = (self.create_publisher(Float64MultiArray, "slider/monitor",
+                                                  STATE_QOS)
+                            if self.values["publish_monitor"] else None)
         self.end_stop_seen = 0                   # end-stop contacts counted at diagnostics
         self.create_subscription(Float64MultiArray, "piezo/voltage_waveform",
                                  self.on_waveform, COMMAND_QOS)
@@ -245,25 +251,27 @@ class SliderSim(Node):
             self.samples_done += total
         else:
             out, picks = None, None
-        volts = np.empty(2 * due)
+        monitor = np.empty((due, len(MONITOR_COLUMNS)))
         for j in range(due):
             if out is None or bounds[j] <= 0:
-                self._publish_snapshot(instants[j] / rate, self.sim.snapshot())
-                volts[2 * j + 1] = self.source.output
+                snap = self.sim.snapshot()
+                volts = self.source.output
             else:
                 row = out[min(picks[j], out.shape[0] - 1)]
-                self._publish_snapshot(instants[j] / rate, {
-                    "x_s": row[1], "v_s": row[2], "x_a": row[3], "v_a": row[4],
-                    "F": row[5]})
-                volts[2 * j + 1] = row[7]
-        if self.pub_volts is not None:
-            volts[0::2] = self.stamp0 * 1e-9 + instants / rate    # the states' stamps
+                snap = {"x_s": row[1], "v_s": row[2], "x_a": row[3], "v_a": row[4],
+                        "F": row[5]}
+                volts = row[7]
+            self._publish_snapshot(instants[j] / rate, snap)
+            monitor[j, 1:] = volts, snap["x_s"], snap["x_a"]
+        if self.pub_monitor is not None:
+            monitor[:, 0] = self.stamp0 * 1e-9 + instants / rate    # the states' stamps
             msg = Float64MultiArray()
-            msg.layout.dim = [MultiArrayDimension(label="instants", size=due, stride=2 * due),
-                              MultiArrayDimension(label="stamp_s,voltage_V", size=2,
-                                                  stride=2)]
-            msg.data = array.array("d", volts)
-            self.pub_volts.publish(msg)
+            msg.layout.dim = [
+                MultiArrayDimension(label="instants", size=due, stride=monitor.size),
+                MultiArrayDimension(label=",".join(MONITOR_COLUMNS), size=monitor.shape[1],
+                                    stride=monitor.shape[1])]
+            msg.data = array.array("d", monitor.ravel())
+            self.pub_monitor.publish(msg)
         self.next_publish += due
         if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=self._stamp(self.plant_time())))
@@ -325,12 +333,7 @@ class SliderSim(Node):
             level, message = DiagnosticStatus.WARN, f"slider at the {values['end_stop']} end stop"
         elif rejected or counts["clipped_samples"] or counts["underruns"]:
             level, message = DiagnosticStatus.WARN, "inputs refused, clipped or late"
-        status = DiagnosticStatus(level=level, name="slider_sim: plant", message=message,
-                                  hardware_id="inertial_slider_sim")
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        arr = DiagnosticArray(status=[status])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diag.publish(arr)
+        publish_status(self, self.pub_diag, "slider_sim: plant", level, message, values)
 
 
 def main(args=None):
