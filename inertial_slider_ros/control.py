@@ -238,7 +238,7 @@ class PositionController:
         self.last_refusal = reason
         return reason
 
-    def open_loop(self, steps, now):
+    def open_loop(self, steps):
         """Open-loop stepping: |steps| periods in the direction of the sign, vendor style.
 
         Returns None, or the reason the request was refused. Ends a closed-loop move.

@@ -150,8 +150,8 @@ def test_open_loop_steps_match_the_open_loop_core(paper):
     ctrl = PositionController(ControllerSettings.for_config(paper))
     sim = make_simulator(paper)
     src = VoltageSource(250000.0, paper.max_voltage)
-    assert ctrl.open_loop(0, 0.0) and ctrl.open_loop(2.5, 0.0)    # refused
-    assert ctrl.open_loop(-40, 0.0) is None
+    assert ctrl.open_loop(0) and ctrl.open_loop(2.5)    # refused
+    assert ctrl.open_loop(-40) is None
     t = 0.0
     while t < 1.2:
         for _, samples, final in ctrl.update(t, sim.snapshot()["x_s"]):

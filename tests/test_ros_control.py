@@ -8,7 +8,6 @@ no timed assertions (times are compared as ratios with generous bands).
 import math
 import os
 import subprocess
-import time
 
 import numpy as np
 import pytest
@@ -109,8 +108,7 @@ def test_open_loop_steps_and_the_record_command(tmp_path):
         pub = graph.node.create_publisher(Int64, "position_controller/steps", 10)
         assert graph.spin_for(60.0, lambda: rec.states and rec.modes
                               and pub.get_subscription_count() > 0)
-        time.sleep(0.5)
-        pub.publish(Int64(data=-20))
+        pub.publish(Int64(data=-20))           # runs from the controller's first measurement
         assert graph.spin_for(10.0, lambda: any(m == "stepping" for _, m in rec.modes))
         assert graph.spin_for(10.0, lambda: rec.modes[-1][1] == "idle")
         graph.spin_for(0.2)

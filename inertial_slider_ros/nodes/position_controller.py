@@ -161,11 +161,11 @@ class PositionControllerNode(Node):
         self._publish_state()
 
     def on_steps(self, msg):
-        """Open-loop stepping: |n| steps in the direction of n's sign."""
-        if self.latest is None:
-            self._refuse("steps", "no measurement on slider/monitor yet")
-            return
-        reason = self.ctrl.open_loop(int(msg.data), self.latest[0])
+        """Open-loop stepping: |n| steps in the direction of n's sign.
+
+        Needs no measurement: the steps start with the next slider/monitor message.
+        """
+        reason = self.ctrl.open_loop(int(msg.data))
         if reason:
             self._refuse("steps", reason)
             return
