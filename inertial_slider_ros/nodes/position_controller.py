@@ -177,7 +177,8 @@ class PositionControllerNode(Node):
         self.ctrl.cancel()
         self._publish_state()
         response.success = True
-        response.message = f"cancelled; holding {self.ctrl.volts:.3f} V"
+        response.message = (f"cancelled: a burst in flight (at most max_batch_time) still "
+                            f"plays, then {self.ctrl.volts:.3f} V is held")
         return response
 
     def _refuse(self, kind, reason):
