@@ -507,7 +507,7 @@ RECORD_COLUMNS = ("t_s", "slider_position_m", "piezo_position_m", "voltage_V", "
 
 
 def run_closed_loop(config, targets, settings=None, hold_time=0.2, control_period=1e-3,
-                    latency=20e-3, sample_rate=250000.0, progress=None):
+                    latency=20e-3, sample_rate=250000.0, progress=None, read_back=True):
     """Move to each target in turn through the core alone (no ROS), as the nodes would.
 
     The same :class:`PositionController` and the same simulated amplifier
@@ -515,7 +515,8 @@ def run_closed_loop(config, targets, settings=None, hold_time=0.2, control_perio
     ``latency`` s) as ``position_controller`` and ``slider_sim``; the controller sees the
     position every ``control_period`` s. Each move ends when the controller is on
     target or has failed, then ``hold_time`` s pass before the next target.
-    Returns (list of :class:`MoveResult`, recording array with :data:`RECORD_COLUMNS`).
+    ``read_back=False`` withholds the plate-voltage read-back (the controller then
+    trusts ``dead_time``). Returns (list of :class:`MoveResult`, recording array with :data:`RECORD_COLUMNS`).
     """
     from .physics.drive import VoltageSource
     from .physics.run import make_simulator
@@ -552,7 +553,8 @@ def run_closed_loop(config, targets, settings=None, hold_time=0.2, control_perio
                 end_hold = t + hold_time
             out, _ = sim.advance(source.pieces(n_tick))
             t += n_tick / sample_rate
-            ctrl.observe_voltage(t, out[-1, 7])
+            if read_back:
+                ctrl.observe_voltage(t, out[-1, 7])
             rows.append((t, out[-1, 1], out[-1, 3], out[-1, 7], move.target,
                          STATES.index(ctrl.state)))
         x = sim.snapshot()["x_s"]

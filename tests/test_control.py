@@ -55,6 +55,17 @@ def test_closed_loop_moves_reach_the_targets(paper):
     assert set(np.unique(rows[:, 5]).astype(int)) <= set(range(len(STATES)))
 
 
+def test_without_voltage_read_back_dead_time_suffices(paper):
+    """Fallback: with no voltage read-back the controller waits dead_time after each
+    burst's nominal end (longer than the simulated amplifier's 20 ms latency) and still
+    ends on target, with the same steps as with the read-back."""
+    with_rb, _ = run_closed_loop(paper, [3e-6], hold_time=0.05)
+    without, _ = run_closed_loop(paper, [3e-6], hold_time=0.05, read_back=False)
+    assert without[0].state == "on_target" and abs(without[0].final_error) <= 1e-9
+    assert without[0].steps == with_rb[0].steps
+    assert without[0].settling_time > with_rb[0].settling_time    # waits dead_time
+
+
 def test_reverse_move_mirrors_the_forward_move(paper):
     """Symmetry: the plant is odd in the voltage, so a move to -d mirrors the move to +d."""
     fwd, _ = run_closed_loop(paper, [2.5e-6], hold_time=0.05)
