@@ -7,6 +7,7 @@ reports the steps seen over DDS next to nothing but raw data; comparison with th
 core is the caller's.
 """
 
+import math
 import os
 import shutil
 import signal
@@ -325,13 +326,26 @@ def run_closed_loop_over_topics(targets, domain_id, hold_time=0.3, sim_args=(),
                               "reason": (recording.controller[-1].get("last_refusal", "")
                                          if recording.controller else "")})
                 continue
-            n_diag = len(recording.controller)
             graph.spin_for(hold_time)
-            graph.spin_for(5.0, lambda: len(recording.controller) > n_diag)
+
+            def this_move():
+                # the controller's newest report on this target, once it has settled
+                # (or failed): it carries the steps and the settling time
+                for d in reversed(recording.controller):
+                    try:
+                        same = math.isclose(float(d.get("target_m") or "nan"), target,
+                                            rel_tol=1e-6, abs_tol=1e-15)
+                    except ValueError:
+                        same = False
+                    if same and (d.get("settling_time_s") or d.get("failure")):
+                        return d
+                return None
+
+            graph.spin_for(5.0, lambda: this_move() is not None)
             data = recording.array()
             tail = data[data[:, 0] >= data[-1, 0] - 0.05]
             x = float(np.mean(tail[:, 1]))
-            diag = recording.controller[-1] if recording.controller else {}
+            diag = this_move() or {}
             moves.append({"target": float(target), "state": done[1],
                           "final_position": x, "final_error": float(target) - x,
                           "settling_time": done[0] - t_pub, "start_time": t_pub,

@@ -160,3 +160,22 @@ def test_bad_start_up_parameter_is_one_line():
     assert proc.returncode == 2
     assert "Traceback" not in proc.stdout + proc.stderr
     assert "tolerance" in proc.stdout
+
+
+def test_closed_loop_faster_than_real_time(tmp_path):
+    """slider_sim at time_scale 3 on /clock (publish_clock): the controller works in the
+    stamps' plant time, so the moves end on target with the offline loop's steps (+-2)."""
+    paper = os.path.join(CONFIG, "paper.yaml")
+    moves, rec, stopped = run_closed_loop_over_topics(
+        [10e-6, -3.217e-6], _BASE_DOMAIN + 2,
+        sim_args=["-p", "time_scale:=3.0", "-p", "publish_clock:=true",
+                  "-p", f"config_file:={paper}"],
+        ctrl_args=FAST_DIAG + ["-p", f"config_file:={paper}"], log_dir=str(tmp_path))
+    offline, _ = run_closed_loop(load_config(paper), [10e-6, -3.217e-6], hold_time=0.3)
+    stamps = np.array([s[0] for s in rec.states])
+    assert stamps[0] < 120.0                        # plant time from zero, not the epoch
+    for topic, core in zip(moves, offline):
+        assert topic["state"] == "on_target", topic
+        assert abs(topic["final_error"]) <= 2e-9
+        assert abs(topic["steps"] - core.steps) <= 2, (topic, core)
+    assert [code for code, _ in stopped] == [0, 0]
