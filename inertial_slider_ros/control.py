@@ -516,7 +516,8 @@ def run_closed_loop(config, targets, settings=None, hold_time=0.2, control_perio
     position every ``control_period`` s. Each move ends when the controller is on
     target or has failed, then ``hold_time`` s pass before the next target.
     ``read_back=False`` withholds the plate-voltage read-back (the controller then
-    trusts ``dead_time``). Returns (list of :class:`MoveResult`, recording array with :data:`RECORD_COLUMNS`).
+    trusts ``dead_time``). Returns (list of :class:`MoveResult`, recording array with
+    :data:`RECORD_COLUMNS`).
     """
     from .physics.drive import VoltageSource
     from .physics.run import make_simulator
