@@ -247,3 +247,36 @@ def test_publish_clock_stamps_states_with_plant_time(graph):
     assert np.all(np.diff(stamps) > 0)
     assert np.allclose(np.diff(stamps), 1e-3, atol=1e-9)   # 1 kHz of plant time
     assert max(clock) >= stamps[-1] - 0.1 and all(np.diff(clock) >= 0)
+
+
+@pytest.mark.parametrize("graph", [5], indirect=True)
+def test_use_sim_time_follows_an_external_clock(graph):
+    """use_sim_time: the plant follows another node's /clock, not the wall clock: it
+    advances with /clock and stands still while /clock does."""
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+    from inertial_slider_ros.nodes.slider_sim import SliderSim
+    paper = os.path.join(os.path.dirname(default_config_path()), "paper.yaml")
+    sim = graph.add(SliderSim(context=graph.context, parameter_overrides=[
+        Parameter("use_sim_time", value=True), Parameter("config_file", value=paper)]))
+    probe = graph.add(rclpy.create_node("clock_source", context=graph.context))
+    pub = probe.create_publisher(Clock, "/clock", 10)
+    state = {"t": 100.0, "run": True}
+
+    def tick():
+        if state["run"]:
+            state["t"] += 0.002
+        ns = int(state["t"] * 1e9)
+        pub.publish(Clock(clock=Time(sec=ns // 10**9, nanosec=ns % 10**9)))
+
+    probe.create_timer(0.002, tick)
+    assert graph.spin(20.0, until=lambda: sim.plant_time() > 0.2)
+    t0, p0 = state["t"], sim.plant_time()
+    graph.spin(1.0)
+    advanced, plant = state["t"] - t0, sim.plant_time() - p0
+    assert advanced > 0.2 and abs(plant - advanced) < 0.1 * advanced + 0.02
+    state["run"] = False                    # the external clock stops: so does the plant
+    graph.spin(0.3)
+    p1 = sim.plant_time()
+    graph.spin(1.0)
+    assert sim.plant_time() - p1 < 0.005
