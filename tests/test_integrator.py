@@ -162,3 +162,15 @@ def test_slow_drop_gives_no_net_step(paper):
     cfg = paper.with_waveform(shape="linear", drop_time=12e-3)
     steps = simulate(cfg, 2).steps_m
     assert abs(steps[-1]) < 1e-3 * 5.84e-10 * 300.0
+
+
+def test_karnopp_tends_to_coulomb_as_its_stick_band_shrinks(paper):
+    """Limit: Karnopp with a stick band dv -> 0 is Coulomb (itself checked against DOP853
+    with located events): the step converges to Coulomb's as dv shrinks."""
+    coulomb = simulate(replace(paper, friction=replace(paper.friction, model="coulomb")),
+                       2).steps_m[-1]
+    gaps = []
+    for dv in (1e-6, 1e-8):
+        fr = replace(paper.friction, model="karnopp", stick_velocity=dv)
+        gaps.append(abs(simulate(replace(paper, friction=fr), 2).steps_m[-1] / coulomb - 1))
+    assert gaps[0] < 1e-4 and gaps[1] < gaps[0]
