@@ -305,43 +305,42 @@ class PositionController:
         if self._burst is not None:
             self._played_at = now
         self._burst = None
-        commands = []
         if self._open_left:
-            return commands + self._open_burst(now)
+            return self._open_burst(now)
         move = self.move
         if move is None:
             self.state = "idle"
-            return commands
+            return []
         if self.state == "failed":
-            return commands
+            return []
         x = self.measure(position)
         error = move.target - x
         move.error = error
         self._learn(x)
         s = self.settings
         if now - move.start_time > s.move_timeout:
-            return commands + self._fail(f"no convergence within move_timeout = "
-                                         f"{s.move_timeout:g} s (error {error:.3g} m)")
+            return self._fail(f"no convergence within move_timeout = "
+                              f"{s.move_timeout:g} s (error {error:.3g} m)")
         if abs(error) <= s.tolerance:
             if self.state != "on_target":
                 self.state = "on_target"
                 if math.isnan(move.settled_time):
                     move.settled_time = now
-            return commands
+            return []
         if self.state == "on_target" and abs(error) <= 2.0 * s.tolerance:
-            return commands             # hysteresis: no chatter at the band's edge
+            return []                   # hysteresis: no chatter at the band's edge
         if self._stalled >= 3:
-            return commands + self._fail(
+            return self._fail(
                 f"no progress in the last 3 bursts (error {error:.3g} m): the slider is "
                 "blocked (an end stop?) or the drive is too weak")
         g = s.stroke_per_volt if self.gain_estimate is None else self.gain_estimate
         v_new = self.volts + s.fine_gain * error / g
         if abs(v_new) <= s.fine_voltage:
             move.history.append((now, "fine", x, error, v_new))
-            return commands + self._fine_move(now, x, v_new)
+            return self._fine_move(now, x, v_new)
         burst = self._step_burst(now, x, error)
         move.history.append((now, "steps", x, error, self._batch[1]))
-        return commands + burst
+        return burst
 
     def _fail(self, reason):
         self.state = "failed"
