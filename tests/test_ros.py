@@ -169,10 +169,11 @@ def test_reset_returns_the_slider_to_zero(graph):
     future = client.call_async(Trigger.Request())
     assert graph.spin(10.0, until=future.done)
     assert future.result().success
-    graph.spin(0.3)
-    after = [s[1] for s in rec.states[n_before:]]
-    # the first states after the reset are at rest at zero (before the stream moves it)
-    assert before > 1e-6 and min(abs(x) for x in after) < 1e-12
+    # states at rest at zero follow (before the stream moves the slider again); the
+    # probe may first work through states queued before the reset
+    assert graph.spin(10.0, until=lambda: any(abs(s[1]) < 1e-12
+                                              for s in rec.states[n_before:]))
+    assert before > 1e-6
 
 
 @pytest.mark.parametrize("graph", [3], indirect=True)
