@@ -7,7 +7,7 @@ import pytest
 from conftest import ROOT
 
 PATHS = [os.path.join(ROOT, p) for p in ("inertial_slider_ros", "tests", "benchmarks",
-                                         "launch", "setup.py")]
+                                         "examples", "launch", "setup.py")]
 
 
 @pytest.mark.flake8

@@ -179,3 +179,24 @@ def test_closed_loop_faster_than_real_time(tmp_path):
         assert abs(topic["final_error"]) <= 2e-9
         assert abs(topic["steps"] - core.steps) <= 2, (topic, core)
     assert [code for code, _ in stopped] == [0, 0]
+
+
+def test_example_client_moves_the_slider(tmp_path):
+    """examples/move_client.py, the pattern a user's own node follows, against the real
+    nodes: two moves on target; a refused target is reported, exit status 1."""
+    import sys
+    domain = _BASE_DOMAIN + 1
+    env = ros_environment(domain)
+    procs = start_nodes(env, (), (), str(tmp_path), second="position_controller")
+    client = os.path.join(os.path.dirname(CONFIG), "examples", "move_client.py")
+    try:
+        good = subprocess.run([sys.executable, client, "2e-6", "-1e-6"], env=env,
+                              capture_output=True, text=True, timeout=180)
+        bad = subprocess.run([sys.executable, client, "1.0"], env=env,
+                             capture_output=True, text=True, timeout=180)
+    finally:
+        stopped = stop_nodes(procs)
+    assert good.returncode == 0, good.stdout + good.stderr
+    assert good.stdout.count("on_target") == 2
+    assert bad.returncode == 1 and "refused" in bad.stdout
+    assert [code for code, _ in stopped] == [0, 0]
