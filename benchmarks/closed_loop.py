@@ -28,7 +28,7 @@ from inertial_slider_ros.cli_control import (plot_sweep, run_target_sweep,  # no
 from inertial_slider_ros.control import ControllerSettings, MoveResult  # noqa: E402
 from inertial_slider_ros.control import run_closed_loop  # noqa: E402
 from inertial_slider_ros.physics.config import load_config  # noqa: E402
-from inertial_slider_ros.recording import plot_recording, write_recording  # noqa: E402
+from inertial_slider_ros.recording import plot_rows  # noqa: E402
 
 MOVES = (10e-6, -3.217e-6)
 
@@ -62,11 +62,9 @@ def main():
     t0 = time.perf_counter()
     offline, rows = run_closed_loop(config, MOVES, settings, hold_time=0.5)
     wall = time.perf_counter() - t0
-    csv = os.path.join(args.docs, "closed_loop_moves.csv")
-    write_recording(csv, rows, {"title": f"+10 um then -3.217 um on {name}, offline core",
-                                "tolerance_m": settings.tolerance})
-    plot_recording(csv, os.path.join(args.docs, "closed_loop_moves.png"))
-    os.remove(csv)
+    plot_rows(rows, os.path.join(args.docs, "closed_loop_moves.png"),
+              {"tolerance_m": settings.tolerance},
+              f"+10 um then -3.217 um on {name}, offline core")
     lines += [f"1. From rest: +10 um, then -3.217 um (offline: {rows[-1, 0]:.2f} s of plant "
               f"time in {wall:.1f} s)", "", "offline core:"]
     lines += sweep_table(offline).splitlines()[:len(MOVES) + 1]
@@ -76,13 +74,9 @@ def main():
             MOVES, args.domain, hold_time=0.5, sim_args=["-p", f"config_file:={config.path}"],
             ctrl_args=["-p", f"config_file:={config.path}", "-p", "diagnostics_rate:=10.0"])
         topics = [topic_result(m) for m in moves]
-        csv = os.path.join(args.docs, "closed_loop_moves_topics.csv")
-        write_recording(csv, rec.rows(), {"title": f"+10 um then -3.217 um on {name}, "
-                                          "slider_sim + position_controller over DDS",
-                                          "tolerance_m": settings.tolerance,
-                                          "origin_stamp_s": rec.origin()})
-        plot_recording(csv, os.path.join(args.docs, "closed_loop_moves_topics.png"))
-        os.remove(csv)
+        plot_rows(rec.rows(), os.path.join(args.docs, "closed_loop_moves_topics.png"),
+                  {"tolerance_m": settings.tolerance}, f"+10 um then -3.217 um on {name}, "
+                  "slider_sim + position_controller over DDS")
         lines += ["", "over DDS (slider_sim and position_controller processes):"]
         lines += sweep_table(topics).splitlines()[:len(MOVES) + 1]
         lines += [f"(exit codes {[c for c, _ in stopped]}; final error = target - mean "

@@ -57,7 +57,7 @@ def _move_line(r):
 def cmd_move(args):
     """Closed-loop moves to the targets, in turn, through the core."""
     from .physics.config import load_config
-    from .recording import plot_recording, write_recording
+    from .recording import plot_rows, write_recording
     config = load_config(args.config)
     settings = _settings(args, config)
     results, rows = run_closed_loop(
@@ -71,12 +71,7 @@ def cmd_move(args):
     if args.output:
         write_recording(args.output, rows, meta)
     if args.plot:
-        path = args.output or args.plot + ".csv"
-        if not args.output:
-            write_recording(path, rows, meta)
-        plot_recording(path, args.plot)
-        if not args.output:
-            os.remove(path)
+        plot_rows(rows, args.plot, meta)
     if args.json:
         print(json.dumps({"moves": [r.to_dict() for r in results],
                           "tolerance_m": settings.tolerance, "sim_time_s": float(rows[-1, 0])

@@ -133,7 +133,6 @@ class Move:
     start_time: float
     start_position: float
     steps: int = 0                   # signed count of stick-slip periods issued
-    bursts: int = 0
     fine_moves: int = 0
     settled_time: float = math.nan   # plant time when first found on target
     error: float = math.nan          # target - position at the last decision
@@ -391,8 +390,6 @@ class PositionController:
         self.wait_until = now + samples.size / s.sample_rate + s.settle_time
         if not self.voltage_seen:
             self.wait_until += s.dead_time
-        if self.move is not None:
-            self.move.bursts += 1
         return [("stream", samples, True)]
 
     def _watch(self, now, samples, quiet):

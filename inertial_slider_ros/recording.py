@@ -82,11 +82,19 @@ def read_recording(path):
 
 
 def plot_recording(path, output, title=None):
+    """Plot a recording file (see :func:`plot_rows`)."""
+    cols, meta = read_recording(path)
+    return plot_rows(np.column_stack([cols[c] for c in COLUMNS]), output, meta,
+                     title or meta.get("title") or os.path.basename(path))
+
+
+def plot_rows(rows, output, meta=None, title=""):
     """Position and target, error, voltage and state against time, one PNG."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    cols, meta = read_recording(path)
+    meta = meta or {}
+    cols = {c: np.asarray(rows, dtype=float)[:, i] for i, c in enumerate(COLUMNS)}
     t = cols["t_s"]
     x, target, volts = cols["slider_position_m"], cols["target_m"], cols["voltage_V"]
     fig, axes = plt.subplots(3, 1, figsize=(7.0, 7.5), sharex=True,
@@ -125,7 +133,7 @@ def plot_recording(path, output, title=None):
                                  transform=axes[0].get_xaxis_transform(), lw=0,
                                  label=name)
     axes[0].legend(loc="best", fontsize=8)
-    fig.suptitle(title or meta.get("title") or os.path.basename(path), fontsize=10)
+    fig.suptitle(title or meta.get("title", ""), fontsize=10)
     fig.tight_layout()
     fig.savefig(output, dpi=120)
     plt.close(fig)

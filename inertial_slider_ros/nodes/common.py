@@ -120,6 +120,13 @@ def validate_updates(specs, params, extra=None):
     return SetParametersResult(successful=True), accepted
 
 
+def replace_timer(node, timer, period, callback):
+    """Cancel and destroy ``timer``; return a new one of ``period`` s (a rate changed)."""
+    timer.cancel()
+    node.destroy_timer(timer)
+    return node.create_timer(period, callback)
+
+
 def publish_status(node, publisher, name, level, message, values):
     """Publish one DiagnosticStatus (values: str -> str) on /diagnostics, stamped now."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue

@@ -28,7 +28,7 @@ from ..control import ControllerSettings, PositionController
 from ..physics.config import default_config_path, load_config
 from ..physics.waveforms import SHAPES
 from .common import (COMMAND_QOS, STATE_QOS, ParameterSpec, Throttle, declare_all,
-                     publish_status, spin_node, validate_updates)
+                     publish_status, replace_timer, spin_node, validate_updates)
 from .slider_sim import BURST_END_LABEL, DEFAULT_SAMPLE_RATE, MONITOR_COLUMNS
 
 #: Latched state: a subscriber that joins late gets the current state at once.
@@ -146,10 +146,9 @@ class PositionControllerNode(Node):
     def on_target(self, msg):
         """Start a closed-loop move, or refuse the target with a reason."""
         if self.latest is None:
-            self._refuse("target", "no measurement on slider/monitor yet "
-                         "(is slider_sim running, with publish_monitor?)")
-            self.ctrl.refused += 1
-            self.ctrl.last_refusal = "no measurement yet"
+            self._refuse("target", self.ctrl.refuse(
+                "no measurement on slider/monitor yet (is slider_sim running, with "
+                "publish_monitor?)"))
             return
         now, x = self.latest
         reason = self.ctrl.set_target(msg.data, now, x)
@@ -236,10 +235,9 @@ class PositionControllerNode(Node):
         if changes:
             self.ctrl.update_settings(**changes)
         if "diagnostics_rate" in accepted:
-            self.diag_timer.cancel()
-            self.destroy_timer(self.diag_timer)
-            self.diag_timer = self.create_timer(1.0 / accepted["diagnostics_rate"],
-                                                self.on_diagnostics)
+            self.diag_timer = replace_timer(self, self.diag_timer,
+                                            1.0 / accepted["diagnostics_rate"],
+                                            self.on_diagnostics)
         return result
 
     def on_diagnostics(self):

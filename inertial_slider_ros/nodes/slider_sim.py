@@ -31,7 +31,7 @@ from ..physics.config import DEFAULT_MAX_VOLTAGE, default_config_path, load_conf
 from ..physics.drive import COUNT_NAMES, VoltageSource
 from ..physics.run import make_simulator
 from .common import (COMMAND_QOS, STATE_QOS, ParameterSpec, Throttle, declare_all,
-                     publish_status, spin_node, validate_updates)
+                     publish_status, replace_timer, spin_node, validate_updates)
 
 #: Default stream rate: 250 kHz puts the paper's 4 us drop on exactly one sample interval.
 DEFAULT_SAMPLE_RATE = 250000.0
@@ -197,15 +197,12 @@ class SliderSim(Node):
         if "time_scale" in accepted:
             self.wall0 = self._wall() - self.plant_time() / accepted["time_scale"]
         if "publish_rate" in accepted or "update_rate" in accepted:
-            self.timer.cancel()
-            self.destroy_timer(self.timer)
             self.next_publish = math.ceil(self.plant_time() * self.values["publish_rate"])
-            self.timer = self.create_timer(self._tick_period(), self.on_tick)
+            self.timer = replace_timer(self, self.timer, self._tick_period(), self.on_tick)
         if "diagnostics_rate" in accepted:
-            self.diag_timer.cancel()
-            self.destroy_timer(self.diag_timer)
-            self.diag_timer = self.create_timer(1.0 / accepted["diagnostics_rate"],
-                                                self.on_diagnostics)
+            self.diag_timer = replace_timer(self, self.diag_timer,
+                                            1.0 / accepted["diagnostics_rate"],
+                                            self.on_diagnostics)
         return result
 
     def _tick_period(self):

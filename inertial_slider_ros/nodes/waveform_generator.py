@@ -21,7 +21,8 @@ from std_msgs.msg import Float64MultiArray, Int64, MultiArrayDimension
 
 from ..control import vendor_waveform
 from ..physics.waveforms import SHAPES, Waveform
-from .common import COMMAND_QOS, ParameterSpec, declare_all, spin_node, validate_updates
+from .common import (COMMAND_QOS, ParameterSpec, declare_all, replace_timer, spin_node,
+                     validate_updates)
 from .slider_sim import BURST_END_LABEL, DEFAULT_SAMPLE_RATE
 
 WAVEFORM_KEYS = ("shape", "amplitude", "rise_time", "drop_time", "delay_time", "direction")
@@ -141,9 +142,8 @@ class WaveformGenerator(Node):
         if any(k in accepted for k in WAVEFORM_KEYS + ("step_frequency",)):
             self.waveform = self._waveform_from(self.values)
         if "chunk_time" in accepted:
-            self.timer.cancel()
-            self.destroy_timer(self.timer)
-            self.timer = self.create_timer(accepted["chunk_time"], self.on_timer)
+            self.timer = replace_timer(self, self.timer, accepted["chunk_time"],
+                                       self.on_timer)
         return result
 
     def on_steps(self, msg):
