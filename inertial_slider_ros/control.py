@@ -214,17 +214,19 @@ class PositionController:
                     f"{s.travel_max:g}] m")
         return None
 
-    def set_target(self, target, now, position):
+    def set_target(self, target, now=None, position=None):
         """Start a move to ``target`` (m). Returns None, or the reason it was refused.
 
         A refused target changes nothing: a move under way goes on, an idle controller
-        stays ready for the next target.
+        stays ready for the next target. Without ``now`` and ``position`` (no measurement
+        yet) the move starts, and its settling time counts, from the first measurement.
         """
         reason = self.check_target(target)
         if reason:
             return self.refuse(reason)
         self._open_left = 0
-        self.move = Move(float(target), float(now), float(position))
+        self.move = Move(float(target), math.nan if now is None else float(now),
+                         math.nan if position is None else float(position))
         self.state = "stepping"        # the first decision picks stepping or fine
         self._stalled = 0
         self._reversals = 0
@@ -312,6 +314,8 @@ class PositionController:
             return []
         if self.state == "failed":
             return []
+        if math.isnan(move.start_time):
+            move.start_time, move.start_position = now, float(position)
         x = self.measure(position)
         error = move.target - x
         move.error = error

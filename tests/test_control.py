@@ -201,3 +201,14 @@ def test_recording_round_trip_and_plot(paper, tmp_path, suffix):
         with open(path) as handle:
             text = handle.read()
         assert "# column voltage_V: plate voltage (V)" in text
+
+
+def test_target_before_the_first_measurement_starts_with_it(paper):
+    """A target that arrives before any measurement is accepted; the move (and its
+    settling time) starts with the first measurement."""
+    ctrl = PositionController(ControllerSettings.for_config(paper))
+    assert ctrl.set_target(1e-6, None, None) is None
+    assert math.isnan(ctrl.move.start_time)
+    commands = ctrl.update(0.25, 0.0)
+    assert ctrl.move.start_time == 0.25 and ctrl.move.start_position == 0.0
+    assert commands and ctrl.state in ("stepping", "fine")

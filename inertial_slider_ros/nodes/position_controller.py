@@ -145,17 +145,14 @@ class PositionControllerNode(Node):
 
     def on_target(self, msg):
         """Start a closed-loop move, or refuse the target with a reason."""
-        if self.latest is None:
-            self._refuse("target", self.ctrl.refuse(
-                "no measurement on slider/monitor yet (is slider_sim running, with "
-                "publish_monitor?)"))
-            return
-        now, x = self.latest
+        now, x = self.latest if self.latest is not None else (None, None)
         reason = self.ctrl.set_target(msg.data, now, x)
         if reason:
             self._refuse("target", reason)
             return
-        self.get_logger().info(f"moving to {msg.data:.9g} m (from {x:.9g} m)")
+        where = (f"from {x:.9g} m" if x is not None else
+                 "from the first measurement on slider/monitor")
+        self.get_logger().info(f"moving to {msg.data:.9g} m ({where})")
         self.pub_target.publish(Float64(data=float(msg.data)))
         self._publish_state()
 
