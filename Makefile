@@ -13,7 +13,7 @@ $(STAMP): setup.py setup.cfg package.xml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m inertial_slider_ros.demo
+	$(PY) -m inertial_slider_ros.cli.demo
 
 test: $(STAMP)
 	$(PY) -m pytest -q -p no:cacheprovider tests

@@ -27,7 +27,7 @@ setup(
     extras_require={
         # the rclpy stack from PyPI; leave it out where a sourced ROS 2 provides rclpy
         'ros': ROS,
-        'fem': ['scikit-fem', 'meshio'],
+        'fem': ['meshio'],
         'test': ['pytest', 'flake8', 'pydocstyle', 'ros-ament-flake8', 'ros-ament-pep257',
                  'colcon-core', 'colcon-ros'],
     },
@@ -38,7 +38,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'inertial-slider = inertial_slider_ros.cli:main',
+            'inertial-slider = inertial_slider_ros.cli.main:main',
             'slider_sim = inertial_slider_ros.nodes.slider_sim:main',
             'waveform_generator = inertial_slider_ros.nodes.waveform_generator:main',
             'position_controller = inertial_slider_ros.nodes.position_controller:main',

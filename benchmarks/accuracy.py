@@ -19,12 +19,11 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
-sys.path.insert(0, os.path.join(os.path.dirname(HERE), "tests"))
 
-from conftest import two_mode_plant  # noqa: E402
 from inertial_slider_ros.physics.config import load_config  # noqa: E402
 from inertial_slider_ros.physics.friction import MODELS  # noqa: E402
-from inertial_slider_ros.physics.integrator import Simulator  # noqa: E402
+from inertial_slider_ros.physics.integrator import O_XS, Simulator  # noqa: E402
+from inertial_slider_ros.physics.plant import example_two_mode_plant  # noqa: E402
 from inertial_slider_ros.physics.reference import Reference  # noqa: E402
 from inertial_slider_ros.physics.waveforms import SHAPES  # noqa: E402
 
@@ -38,9 +37,9 @@ def compare(plant, friction, wf, cycles, tolerance=1.0):
     per = wf.pieces_per_period
     pieces = wf.pieces(cycles)
     ours = steps(Simulator(plant, friction, tolerance=tolerance).advance(pieces)[0]
-                 [per - 1::per, 1])
+                 [per - 1::per, O_XS])
     half = steps(Simulator(plant, friction, tolerance=tolerance / 2).advance(pieces)[0]
-                 [per - 1::per, 1])
+                 [per - 1::per, O_XS])
     rtol = 1e-9 if friction.model == "lugre" else 1e-10
     ref = steps(Reference(plant, friction, rtol=rtol).run(pieces)[per - 1::per])
     return ours, ref, half
@@ -51,19 +50,20 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cycles", type=int, default=2)
     parser.add_argument("--json", action="store_true")
-    parser.add_argument("--skip-karnopp-reference", action="store_true", default=True,
-                        help="Karnopp's band makes the event-located reference very slow")
+    parser.add_argument("--karnopp-reference", action="store_true",
+                        help="also Karnopp against its event-located reference (its stick "
+                        "band makes that reference take minutes per period)")
     args = parser.parse_args()
     cfg = load_config(os.path.join(HERE, "..", "config", "paper.yaml"))
     plant = cfg.build_plant()
     cases = [(f"lugre/{s}", plant, cfg.friction, cfg.waveform.__class__(
         **{**cfg.waveform.__dict__, "shape": s})) for s in SHAPES]
     for model in MODELS:
-        if model in ("lugre",) or (model == "karnopp" and args.skip_karnopp_reference):
+        if model in ("lugre",) or (model == "karnopp" and not args.karnopp_reference):
             continue
         cases.append((f"{model}/exponential", plant, replace(cfg.friction, model=model),
                       cfg.waveform))
-    cases.append(("lugre/exponential, 2-mode plant", two_mode_plant(), cfg.friction,
+    cases.append(("lugre/exponential, 2-mode plant", example_two_mode_plant(), cfg.friction,
                   cfg.waveform))
     rows = []
     for name, pl, fr, wf in cases:

@@ -23,12 +23,12 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
-from inertial_slider_ros.cli_control import (plot_sweep, run_target_sweep,  # noqa: E402
-                                             sweep_table, sweep_targets)
-from inertial_slider_ros.control import ControllerSettings, MoveResult  # noqa: E402
-from inertial_slider_ros.control import run_closed_loop  # noqa: E402
+from inertial_slider_ros.cli.plots import plot_rows, plot_target_sweep  # noqa: E402
+from inertial_slider_ros.control.closed_loop import (MoveResult, run_closed_loop,  # noqa: E402
+                                                     run_target_sweep, sweep_table,
+                                                     sweep_targets)
+from inertial_slider_ros.control.controller import ControllerSettings  # noqa: E402
 from inertial_slider_ros.physics.config import load_config  # noqa: E402
-from inertial_slider_ros.recording import plot_rows  # noqa: E402
 
 MOVES = (10e-6, -3.217e-6)
 
@@ -69,7 +69,7 @@ def main():
               f"time in {wall:.1f} s)", "", "offline core:"]
     lines += sweep_table(offline).splitlines()[:len(MOVES) + 1]
     if not args.skip_topics:
-        from inertial_slider_ros.experiment import run_closed_loop_over_topics
+        from inertial_slider_ros.harness.experiments import run_closed_loop_over_topics
         moves, rec, stopped = run_closed_loop_over_topics(
             MOVES, args.domain, hold_time=0.5, sim_args=["-p", f"config_file:={config.path}"],
             ctrl_args=["-p", f"config_file:={config.path}", "-p", "diagnostics_rate:=10.0"])
@@ -120,8 +120,8 @@ def main():
             lines += [f"agreement offline vs DDS over {len(agree)} moves: steps differ by "
                       f"<= {max(ds)}, settling-time ratio {min(rt):.2f} .. {max(rt):.2f} "
                       f"(median {np.median(rt):.2f})"]
-    plot_sweep(os.path.join(args.docs, "closed_loop_sweep.png"), sweep, settings.tolerance,
-               title, others=topics)
+    plot_target_sweep(os.path.join(args.docs, "closed_loop_sweep.png"), sweep,
+                      settings.tolerance, title, others=topics)
     text = "\n".join(lines) + "\n"
     print(text)
     with open(os.path.join(args.docs, "closed_loop.txt"), "w", encoding="utf-8") as handle:

@@ -22,8 +22,8 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
-from inertial_slider_ros.experiment import (ros_environment, start_nodes,  # noqa: E402
-                                            stop_nodes)
+from inertial_slider_ros.harness.processes import (ros_environment,  # noqa: E402
+                                                   start_nodes, stop_nodes)
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 

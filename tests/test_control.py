@@ -12,15 +12,19 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from inertial_slider_ros.control import (PAPER_STEP_FREQUENCY, STATES, ControllerSettings,
-                                         PositionController, run_closed_loop,
-                                         vendor_waveform)
+from inertial_slider_ros.cli.plots import plot_recording
+from inertial_slider_ros.control.closed_loop import push_commands, run_closed_loop
+from inertial_slider_ros.control.controller import (STATES, ControllerSettings,
+                                                    PositionController)
+from inertial_slider_ros.control.recording import read_recording, write_recording
 from inertial_slider_ros.physics.config import ConfigError, parse_config, read_yaml
 from inertial_slider_ros.physics.drive import VoltageSource
 from inertial_slider_ros.physics.friction import MODELS
+from inertial_slider_ros.physics.integrator import O_XS, Simulator
+from inertial_slider_ros.physics.rig import R_V, R_XS, Rig
 from inertial_slider_ros.physics.run import make_simulator, simulate
-from inertial_slider_ros.physics.waveforms import Waveform
-from inertial_slider_ros.recording import plot_recording, read_recording, write_recording
+from inertial_slider_ros.physics.waveforms import (PAPER_STEP_FREQUENCY, Waveform,
+                                                   vendor_waveform)
 
 from conftest import CONFIG
 
@@ -91,8 +95,8 @@ def test_slider_at_rest_does_not_creep(paper):
     ramp = np.array([[5e-3, 0.0, 150.0 / 5e-3, 0, 0, 0, 0]])
     sim.advance(ramp)
     out, _ = sim.advance(np.tile([[1e-3, 150.0, 0, 0, 0, 0, 0]], (510, 1)))
-    x0 = out[9, 1]                  # 10 ms on: the bristles' transient has died out
-    assert np.abs(out[10:, 1] - x0).max() < 0.01e-9
+    x0 = out[9, O_XS]               # 10 ms on: the bristles' transient has died out
+    assert np.abs(out[10:, O_XS] - x0).max() < 0.01e-9
 
 
 @pytest.mark.parametrize("target", [math.nan, math.inf, -math.inf, 1.0, -3e-3, "x", None])
@@ -117,23 +121,23 @@ def test_controller_settings_are_checked(paper):
 
 
 def test_end_stops_hold_the_slider_in_every_friction_law(paper):
-    """Limit: with end stops at +-1 um, no drive takes the slider beyond them; it comes back
-    when driven the other way. Limit the other way: stops far beyond the reach change
-    nothing (bit-identical to no stops)."""
+    """Limit: with end stops at +-1 um, no drive takes the slider beyond them (ten steps
+    would take it to ~1.9 um); it comes back when driven the other way. Limit the other
+    way: stops far beyond the reach change nothing (bit-identical to a simulator built
+    without stops)."""
     cfg = with_travel(paper, 2e-6)
     for model in MODELS:
         c = replace(cfg, friction=replace(cfg.friction, model=model))
         sim = make_simulator(c)
         out, trace = sim.advance(c.waveform.pieces(10), trace_capacity=200000, trace_dt=1e-5)
-        assert trace[:, 1].max() <= 1e-6 and out[:, 1].max() <= 1e-6, model
-        assert out[-1, 1] > 0.9e-6 and sim.counters[8] > 0, model
+        assert trace[:, 1].max() <= 1e-6 and out[:, O_XS].max() <= 1e-6, model
+        assert out[-1, O_XS] > 0.9e-6 and sim.counter("end_stop") > 0, model
         back, _ = sim.advance(c.with_waveform(direction=-1).waveform.pieces(2))
-        assert back[-1, 1] < out[-1, 1] - 0.2e-6, model
-    far, _ = make_simulator(with_travel(paper, 1.0)).advance(paper.waveform.pieces(3))
-    free, _ = make_simulator(with_travel(paper, 1.0)).advance(paper.waveform.pieces(3))
-    from inertial_slider_ros.physics.integrator import Simulator
-    none, _ = Simulator(paper.build_plant(), paper.friction).advance(paper.waveform.pieces(3))
-    assert np.array_equal(far, none) and np.array_equal(far, free)
+        assert back[-1, O_XS] < out[-1, O_XS] - 0.2e-6, model
+    free = Simulator(paper.build_plant(), paper.friction).advance(paper.waveform.pieces(10))[0]
+    assert free[-1, O_XS] > 1.5e-6            # without stops ten steps go past 1 um
+    far, _ = make_simulator(with_travel(paper, 1.0)).advance(paper.waveform.pieces(10))
+    assert np.array_equal(far, free)
 
 
 def test_unreachable_target_fails_instead_of_stepping_for_ever(paper):
@@ -159,20 +163,18 @@ def test_travel_key_is_validated():
 def test_open_loop_steps_match_the_open_loop_core(paper):
     """Agreement: N open-loop steps through the controller move N open-loop steps."""
     ctrl = PositionController(ControllerSettings.for_config(paper))
-    sim = make_simulator(paper)
-    src = VoltageSource(250000.0, paper.max_voltage)
+    rig = Rig(paper)
     assert ctrl.open_loop(0) and ctrl.open_loop(2.5)    # refused
     assert ctrl.open_loop(-40) is None
-    t = 0.0
-    while t < 1.2:
-        for _, samples, final in ctrl.update(t, sim.snapshot()["x_s"]):
-            src.push_chunk(samples, final=final)
-        out, _ = sim.advance(src.pieces(250))
-        t += 1e-3
-        ctrl.observe_voltage(t, out[-1, 7])
+    row = rig.state_row()
+    while rig.time < 1.2:
+        push_commands(rig.source, ctrl.update(rig.time, row[R_XS]))
+        row = rig.advance_by(250)
+        ctrl.observe_voltage(rig.time, row[R_V])
     steps = simulate(paper.with_waveform(direction=-1), 40).period_end_positions_m
     assert ctrl.state == "idle"
-    assert sim.snapshot()["x_s"] == pytest.approx(steps[-1], rel=2e-3)
+    assert row[R_XS] == pytest.approx(steps[-1], rel=2e-3)
+    src = rig.source
     assert src.counts["underruns"] == 0 and src.counts["held_samples"] == 0
 
 

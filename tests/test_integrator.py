@@ -11,7 +11,7 @@ import pytest
 import scipy.linalg
 
 from inertial_slider_ros.physics.friction import MODELS, Friction
-from inertial_slider_ros.physics.integrator import Ladder, Simulator
+from inertial_slider_ros.physics.integrator import O_MODE, O_XA, O_XS, Ladder, Simulator
 from inertial_slider_ros.physics.plant import ModalPlant
 from inertial_slider_ros.physics.reference import Reference
 from inertial_slider_ros.physics.run import simulate
@@ -22,7 +22,7 @@ from conftest import two_mode_plant
 
 def steps_of(sim, wf, cycles):
     out, _ = sim.advance(wf.pieces(cycles))
-    ends = out[wf.pieces_per_period - 1::wf.pieces_per_period, 1]
+    ends = out[wf.pieces_per_period - 1::wf.pieces_per_period, O_XS]
     return np.diff(np.concatenate(([0.0], ends)))
 
 
@@ -61,11 +61,11 @@ def test_stuck_slider_follows_the_plate_without_creep(paper_plant):
     slow = Waveform(shape="linear", amplitude=10.0, rise_time=50e-3, drop_time=50e-3,
                     delay_time=1e-3)
     out, _ = sim.advance(slow.pieces(3))
-    assert np.all(out[:, 6] == 0)                       # stuck throughout
-    assert np.max(np.abs(out[:, 1] - out[:, 3])) < 1e-20
-    assert sim.counters[3] == 0                          # no breakaway
+    assert np.all(out[:, O_MODE] == 0)                  # stuck throughout
+    assert np.max(np.abs(out[:, O_XS] - out[:, O_XA])) < 1e-20
+    assert sim.counter("breakaway") == 0
     rise_end = out[0]
-    assert rise_end[1] == pytest.approx(5.84e-10 * 10.0, rel=1e-4)
+    assert rise_end[O_XS] == pytest.approx(5.84e-10 * 10.0, rel=1e-4)
 
 
 @pytest.mark.parametrize("shape", SHAPES)

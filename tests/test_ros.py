@@ -18,9 +18,9 @@ from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import Float64, Float64MultiArray, Int64  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from inertial_slider_ros.experiment import (Recording, make_recorder,  # noqa: E402
-                                            run_topic_experiment)
-from inertial_slider_ros.nodes.common import COMMAND_QOS  # noqa: E402
+from inertial_slider_ros.harness.experiments import run_topic_experiment  # noqa: E402
+from inertial_slider_ros.harness.recorder import Recording, make_recorder  # noqa: E402
+from inertial_slider_ros.nodes.interface import COMMAND_QOS  # noqa: E402
 from inertial_slider_ros.physics.config import default_config_path, load_config  # noqa: E402
 from inertial_slider_ros.physics.run import simulate  # noqa: E402
 
@@ -155,8 +155,9 @@ def test_bad_input_does_no_harm(graph):
 
 
 @pytest.mark.parametrize("graph", [2], indirect=True)
-def test_reset_returns_the_slider_to_zero(graph):
-    """Service slider/reset: the plant is back at rest at zero."""
+def test_reset_returns_the_slider_to_zero(graph, offline_step):
+    """Service slider/reset: the plant is back at rest at zero with its clock restarted,
+    and the stream that goes on drives it forward again by the offline step."""
     sim, gen = _nodes(graph)
     probe = graph.add(rclpy.create_node("probe", context=graph.context))
     rec = Recording()
@@ -164,16 +165,20 @@ def test_reset_returns_the_slider_to_zero(graph):
     assert graph.spin(30.0, until=lambda: len(rec.states) > 0 and rec.states[-1][1] > 1e-6)
     client = probe.create_client(Trigger, "slider/reset")
     assert client.wait_for_service(timeout_sec=10.0)
-    before = rec.states[-1][1]
+    t_before = sim.plant_time()
     n_before = len(rec.states)
     future = client.call_async(Trigger.Request())
     assert graph.spin(10.0, until=future.done)
     assert future.result().success
+    assert sim.plant_time() < t_before          # the plant's clock restarted
     # states at rest at zero follow (before the stream moves the slider again); the
     # probe may first work through states queued before the reset
     assert graph.spin(10.0, until=lambda: any(abs(s[1]) < 1e-12
                                               for s in rec.states[n_before:]))
-    assert before > 1e-6
+    zero = next(i for i in range(n_before, len(rec.states)) if abs(rec.states[i][1]) < 1e-12)
+    # ... and the drive that goes on moves it from there: about two steps in 0.04 s
+    assert graph.spin(20.0, until=lambda: rec.states[-1][1] > 1.5 * offline_step)
+    assert min(s[1] for s in rec.states[zero:]) > -0.1 * offline_step
 
 
 @pytest.mark.parametrize("graph", [3], indirect=True)
@@ -183,7 +188,7 @@ def test_counted_steps_move_the_given_number_of_periods(graph, offline_step):
     from inertial_slider_ros.nodes.waveform_generator import WaveformGenerator
     from inertial_slider_ros.nodes.slider_sim import SliderSim
     sim = graph.add(SliderSim(context=graph.context))
-    from inertial_slider_ros.control import PAPER_STEP_FREQUENCY
+    from inertial_slider_ros.physics.waveforms import PAPER_STEP_FREQUENCY
     # vendor style: the step frequency sets rise and delay (the paper's at 66.65 Hz)
     gen = graph.add(WaveformGenerator(context=graph.context, parameter_overrides=[
         Parameter("continuous", value=False),
@@ -219,7 +224,7 @@ def test_installed_executables_over_dds(tmp_path, offline_step):
 def test_bad_start_up_parameter_is_one_line(tmp_path):
     """A node started with an out-of-range parameter exits 2 with one line, no traceback."""
     import subprocess
-    from inertial_slider_ros.experiment import executable, ros_environment
+    from inertial_slider_ros.harness.processes import executable, ros_environment
     env = ros_environment(_BASE_DOMAIN + 20)
     proc = subprocess.run([executable("slider_sim"), "--ros-args", "-p", "publish_rate:=-3.0"],
                           env=env, capture_output=True, text=True, timeout=120)

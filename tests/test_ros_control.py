@@ -14,13 +14,15 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
-from inertial_slider_ros.control import ControllerSettings, run_closed_loop  # noqa: E402
-from inertial_slider_ros.experiment import (_Graph, Recording, executable,  # noqa: E402
-                                            ros_environment, run_closed_loop_over_topics,
-                                            start_nodes, stop_nodes)
+from inertial_slider_ros.control.closed_loop import run_closed_loop  # noqa: E402
+from inertial_slider_ros.control.controller import ControllerSettings  # noqa: E402
+from inertial_slider_ros.harness.experiments import run_closed_loop_over_topics  # noqa: E402
+from inertial_slider_ros.harness.processes import (executable, ros_environment,  # noqa: E402
+                                                   start_nodes, stop_nodes)
+from inertial_slider_ros.harness.recorder import Graph, Recording  # noqa: E402
 from inertial_slider_ros.physics.config import default_config_path, load_config  # noqa: E402
 from inertial_slider_ros.physics.run import simulate  # noqa: E402
-from inertial_slider_ros.recording import read_recording, write_recording  # noqa: E402
+from inertial_slider_ros.control.recording import read_recording, write_recording  # noqa: E402
 
 from conftest import CONFIG  # noqa: E402
 
@@ -103,7 +105,7 @@ def test_open_loop_steps_and_the_record_command(tmp_path):
                                  "--duration", "6", "--domain-id", str(domain)], env=env,
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     rec = Recording()
-    graph = _Graph("probe", rec, domain)
+    graph = Graph("probe", rec, domain)
     try:
         pub = graph.node.create_publisher(Int64, "position_controller/steps", 10)
         assert graph.spin_for(60.0, lambda: rec.states and rec.modes

@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from inertial_slider_ros.physics.waveforms import (SHAPES, Waveform, piecewise_linear)
+from inertial_slider_ros.physics.drive import merge_collinear
+from inertial_slider_ros.physics.waveforms import (SHAPES, PeriodStream, Waveform,
+                                                   period_samples, vendor_waveform)
 
 
 def piece_value(row, s):
@@ -50,8 +52,22 @@ def test_bad_parameters_are_refused(field, value):
         Waveform(**{field: value})
 
 
-def test_piecewise_linear_joins_chunks():
-    """A sampled stream becomes linear pieces that start where the last chunk ended."""
-    rows = piecewise_linear([1.0, 3.0, 2.0], 1e-6, start_value=0.5)
+def test_stream_pieces_join_chunks():
+    """A sampled stream becomes linear pieces that start where the last chunk ended (with
+    nothing collinear to merge, merge_collinear is the piecewise-linear interpolant)."""
+    rows = merge_collinear([1.0, 3.0, 2.0], 1e-6, 0.5, tolerance=1e-9, block=2)
     assert np.allclose(rows[:, 1], [0.5, 1.0, 3.0])
-    assert np.allclose(rows[:, 1] + rows[:, 2] * 1e-6, [1.0, 3.0, 2.0])
+    assert np.allclose(rows[:, 1] + rows[:, 2] * rows[:, 0], [1.0, 3.0, 2.0])
+
+
+def test_period_stream_is_the_sampled_waveform_in_any_chunks():
+    """Chunks of any size concatenate to the sampled periods; counted periods stop."""
+    wf = vendor_waveform(1000.0, 100.0, shape="linear")
+    stream = PeriodStream(250e3)
+    stream.add_periods(-2)
+    parts = [stream.take(n, lambda d: vendor_waveform(1000.0, 100.0, "linear", direction=d),
+                         continuous=False) for n in (7, 300, 193, 1000)]
+    got = np.concatenate(parts)
+    one = period_samples(wf, 250e3)
+    assert np.array_equal(got, -np.tile(one, 2)) and stream.idle
+    assert stream.take(10, lambda d: wf, continuous=False).size == 0

@@ -1,4 +1,11 @@
-"""Helpers the nodes share: parameter declaration with ranges, validation, QoS, main()."""
+"""What the nodes share: declared parameters, their validation, diagnostics, main().
+
+Parameters follow rclpy's pattern: declared with a descriptor (description, range,
+read-only), so rclpy itself refuses wrong types, out-of-range numbers and read-only
+changes; the node's on-set callback checks once what a descriptor cannot say (the
+choices of a string, constraints between parameters); its post-set callback applies the
+accepted values. :class:`ParameterNode` counts every refused update, whoever refused it.
+"""
 
 import math
 import os
@@ -9,15 +16,10 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 ParameterType, SetParametersResult)
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-#: Reliable, deep queue: losing a drive sample changes the physics.
-COMMAND_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE,
-                         history=HistoryPolicy.KEEP_LAST, depth=200)
-STATE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
-                       history=HistoryPolicy.KEEP_LAST, depth=50)
+from .interface import HARDWARE_ID
 
 
 class ParameterSpec:
@@ -53,7 +55,11 @@ class ParameterSpec:
         return desc
 
     def check(self, name, value):
-        """None if ``value`` is acceptable, else the reason."""
+        """None if ``value`` is acceptable, else the reason.
+
+        The full check, as at start-up; for updates rclpy has already applied the
+        descriptor (type, range, read-only) and :meth:`check_beyond_descriptor` is enough.
+        """
         if isinstance(self.default, bool):
             return None if isinstance(value, bool) else f"{name} must be true or false"
         if isinstance(self.default, (int, float)):
@@ -68,20 +74,37 @@ class ParameterSpec:
             return None
         if not isinstance(value, str):
             return f"{name} must be a string"
+        return self.check_beyond_descriptor(name, value)
+
+    def check_beyond_descriptor(self, name, value):
+        """What a descriptor cannot enforce: a string's choices, finiteness without a range.
+
+        None if fine, else the reason.
+        """
         if self.choices and value not in self.choices:
             return f"{name}={value!r} is not one of {', '.join(self.choices)}"
+        if isinstance(value, float) and self.low is None and not math.isfinite(value):
+            return f"{name} must be finite"
         return None
+
+    def coerce(self, value):
+        """The value in the parameter's own type (an integer given for a float)."""
+        if isinstance(self.default, float) and isinstance(value, int) \
+                and not isinstance(value, bool):
+            return float(value)
+        return value
 
 
 def declare_all(node, specs):
-    """Declare every spec on the node; returns the validated values as a dict."""
+    """Declare every spec on the node; returns the validated values as a dict.
+
+    rclpy applies each descriptor to the start-up value (params file or ``-p``); what it
+    cannot check raises ValueError here (the node then exits 2 with one line).
+    """
     values = {}
     for name, spec in specs.items():
         param = node.declare_parameter(name, spec.default, spec.descriptor(name))
-        value = param.value
-        if isinstance(spec.default, float) and isinstance(value, int) \
-                and not isinstance(value, bool):
-            value = float(value)
+        value = spec.coerce(param.value)
         reason = spec.check(name, value)
         if reason:
             raise ValueError(f"parameter {reason}")
@@ -90,34 +113,75 @@ def declare_all(node, specs):
 
 
 def validate_updates(specs, params, extra=None):
-    """Check a batch of parameter updates: every name answered, all or nothing.
+    """On-set check of a batch of updates, all or nothing, beyond the descriptors.
 
-    Returns (SetParametersResult, {name: value}) where the dict is empty on refusal.
+    rclpy has already refused wrong types, out-of-range numbers and read-only changes;
+    this checks each string's choices and then ``extra({name: value})`` (constraints
+    between parameters; returns a reason or None). Returns a SetParametersResult.
     """
     accepted = {}
     for p in params:
         spec = specs.get(p.name)
         if spec is None:
-            if p.name == "use_sim_time":
-                continue
-            return SetParametersResult(successful=False,
-                                       reason=f"unknown parameter {p.name}"), {}
-        if spec.read_only:
-            return SetParametersResult(successful=False,
-                                       reason=f"{p.name} cannot change at run time"), {}
-        value = p.value
-        if isinstance(spec.default, float) and isinstance(value, int) \
-                and not isinstance(value, bool):
-            value = float(value)
-        reason = spec.check(p.name, value)
+            continue                    # rclpy's own (use_sim_time)
+        value = spec.coerce(p.value)
+        reason = spec.check_beyond_descriptor(p.name, value)
         if reason:
-            return SetParametersResult(successful=False, reason=reason), {}
+            return SetParametersResult(successful=False, reason=reason)
         accepted[p.name] = value
-    if extra:
-        reason = extra(accepted)
-        if reason:
-            return SetParametersResult(successful=False, reason=reason), {}
-    return SetParametersResult(successful=True), accepted
+    reason = extra(accepted) if extra and accepted else None
+    if reason:
+        return SetParametersResult(successful=False, reason=reason)
+    return SetParametersResult(successful=True)
+
+
+def accepted_values(specs, params):
+    """{name: value} of a batch that rclpy has set (post-set), in the specs' types."""
+    return {p.name: specs[p.name].coerce(p.value) for p in params if p.name in specs}
+
+
+def declare_config_file(node, description):
+    """Declare the read-only ``config_file`` parameter and return its value.
+
+    Its default is the shipped device file. It is declared first, since the other
+    parameters' defaults come from the device it names.
+    """
+    from ..physics.config import default_config_path
+    spec = ParameterSpec(default_config_path(), description, read_only=True)
+    return node.declare_parameter("config_file", spec.default,
+                                  spec.descriptor("config_file")).value
+
+
+class ParameterNode(Node):
+    """A node that counts (and logs) every refused parameter update.
+
+    rclpy refuses some updates itself (descriptor type, range, read-only) before any
+    callback runs; both public setters, which the parameter services call, pass through
+    here, so every refusal is counted whoever made it.
+    """
+
+    def __init__(self, name, **kwargs):
+        """Create the node with no refusals counted."""
+        super().__init__(name, **kwargs)
+        self.rejected_params = 0
+
+    def _count_refusals(self, results):
+        for result in results:
+            if not result.successful:
+                self.rejected_params += 1
+                self.get_logger().warning(f"parameter update refused: {result.reason}")
+
+    def set_parameters(self, parameter_list):
+        """As rclpy's, counting the refused updates."""
+        results = super().set_parameters(parameter_list)
+        self._count_refusals(results)
+        return results
+
+    def set_parameters_atomically(self, parameter_list):
+        """As rclpy's, counting a refused batch."""
+        result = super().set_parameters_atomically(parameter_list)
+        self._count_refusals([result])
+        return result
 
 
 def replace_timer(node, timer, period, callback):
@@ -131,7 +195,7 @@ def publish_status(node, publisher, name, level, message, values):
     """Publish one DiagnosticStatus (values: str -> str) on /diagnostics, stamped now."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     status = DiagnosticStatus(level=level, name=name, message=message,
-                              hardware_id="inertial_slider_sim")
+                              hardware_id=HARDWARE_ID)
     status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
     arr = DiagnosticArray(status=[status])
     arr.header.stamp = node.get_clock().now().to_msg()

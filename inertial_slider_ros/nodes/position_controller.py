@@ -10,30 +10,23 @@ stepping, fine, on_target, failed) on ``position_controller/state`` (std_msgs/St
 latched), the target it accepted on ``position_controller/active_target``
 (std_msgs/Float64, latched) and details on ``/diagnostics``. Service ``position_controller/cancel``
 (std_srvs/Trigger). The decisions are the core's
-(:class:`~inertial_slider_ros.control.PositionController`); this node only translates.
+(:class:`~inertial_slider_ros.control.controller.PositionController`); this node only
+translates (names and layouts: :mod:`inertial_slider_ros.nodes.interface`).
 """
 
-import array
 import sys
 
-import numpy as np
-
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import Float64, Float64MultiArray, Int64, MultiArrayDimension, String
+from std_msgs.msg import Float64, Float64MultiArray, Int64, String
 from std_srvs.srv import Trigger
 
-from ..control import ControllerSettings, PositionController
-from ..physics.config import default_config_path, load_config
+from ..control.controller import ControllerSettings, PositionController
+from ..physics.config import load_config
 from ..physics.waveforms import SHAPES
-from .common import (COMMAND_QOS, STATE_QOS, ParameterSpec, Throttle, declare_all,
-                     publish_status, replace_timer, spin_node, validate_updates)
-from .slider_sim import BURST_END_LABEL, DEFAULT_SAMPLE_RATE, MONITOR_COLUMNS
-
-#: Latched state: a subscriber that joins late gets the current state at once.
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+from . import interface as api
+from .common import (ParameterNode, ParameterSpec, Throttle, accepted_values, declare_all,
+                     declare_config_file, publish_status, replace_timer, spin_node,
+                     validate_updates)
 
 #: Samples per published stream message (50 ms at 250 kHz).
 CHUNK_SAMPLES = 12500
@@ -71,7 +64,7 @@ def parameter_specs(defaults):
                                       "plant time)", 0.01, 1e5),
         "sensor_resolution": ParameterSpec(d.sensor_resolution, "position read-out "
                                            "quantisation (m); 0 = ideal", 0.0, 1e-6),
-        "sample_rate": ParameterSpec(DEFAULT_SAMPLE_RATE, "stream rate (Hz), shared with "
+        "sample_rate": ParameterSpec(api.DEFAULT_SAMPLE_RATE, "stream rate (Hz), shared with "
                                      "slider_sim", 1e3, 1e7, read_only=True),
         "diagnostics_rate": ParameterSpec(2.0, "/diagnostics rate (Hz)", 0.1, 100.0),
     }
@@ -80,39 +73,37 @@ def parameter_specs(defaults):
 SETTING_NAMES = tuple(f for f in ControllerSettings.__dataclass_fields__)
 
 
-class PositionControllerNode(Node):
+class PositionControllerNode(ParameterNode):
     """Closed-loop positioning of the simulated slider."""
 
     def __init__(self, **kwargs):
         """Read the device, declare parameters, wire topics."""
         super().__init__("position_controller", **kwargs)
-        path = self.declare_parameter(
-            "config_file", default_config_path(),
-            ParameterSpec("", "device YAML the defaults (stroke, travel, drive shape) come "
-                          "from", read_only=True).descriptor("config_file")).value
+        path = declare_config_file(self, "device YAML the defaults (stroke, travel, drive "
+                                   "shape) come from")
         defaults = ControllerSettings.for_config(load_config(path))
         self.specs = parameter_specs(defaults)
         self.values = declare_all(self, self.specs)
         self.ctrl = PositionController(ControllerSettings(
             **{k: self.values[k] for k in SETTING_NAMES if k in self.values}))
         self.throttle = Throttle(1.0)
-        self.rejected_params = 0
+        self.rejected_monitor = 0              # malformed slider/monitor messages
         self.latest = None                     # (plant time s, position m)
-        self.pub_stream = self.create_publisher(Float64MultiArray, "piezo/voltage_waveform",
-                                                COMMAND_QOS)
-        self.pub_state = self.create_publisher(String, "position_controller/state",
-                                               LATCHED_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.pub_target = self.create_publisher(Float64, "position_controller/active_target",
-                                                LATCHED_QOS)
-        self.create_subscription(Float64MultiArray, "slider/monitor", self.on_monitor,
-                                 STATE_QOS)
-        self.create_subscription(Float64, "slider/target", self.on_target, COMMAND_QOS)
-        self.create_subscription(Int64, "position_controller/steps", self.on_steps,
-                                 COMMAND_QOS)
-        self.create_service(Trigger, "position_controller/cancel", self.on_cancel)
-        self.add_pre_set_parameters_callback(self.count_invalid_parameters)
-        self.add_on_set_parameters_callback(self.on_parameters)
+        self.pub_stream = self.create_publisher(Float64MultiArray, api.TOPIC_WAVEFORM,
+                                                api.COMMAND_QOS)
+        self.pub_state = self.create_publisher(String, api.TOPIC_CONTROLLER_STATE,
+                                               api.LATCHED_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, api.TOPIC_DIAGNOSTICS, 10)
+        self.pub_target = self.create_publisher(Float64, api.TOPIC_ACTIVE_TARGET,
+                                                api.LATCHED_QOS)
+        self.create_subscription(Float64MultiArray, api.TOPIC_MONITOR, self.on_monitor,
+                                 api.STATE_QOS)
+        self.create_subscription(Float64, api.TOPIC_TARGET, self.on_target, api.COMMAND_QOS)
+        self.create_subscription(Int64, api.TOPIC_CONTROLLER_STEPS, self.on_steps,
+                                 api.COMMAND_QOS)
+        self.create_service(Trigger, api.SERVICE_CANCEL, self.on_cancel)
+        self.add_on_set_parameters_callback(self.check_parameters)
+        self.add_post_set_parameters_callback(self.apply_parameters)
         self.diag_timer = self.create_timer(1.0 / self.values["diagnostics_rate"],
                                             self.on_diagnostics)
         self._published_state = None
@@ -125,14 +116,15 @@ class PositionControllerNode(Node):
     # -- inputs ---------------------------------------------------------------------------
     def on_monitor(self, msg):
         """New measurements (a batch of instants): read back the voltage, then decide."""
-        data = np.asarray(msg.data, dtype=float)
-        n = len(MONITOR_COLUMNS)
-        if data.size == 0 or data.size % n or not np.all(np.isfinite(data)):
+        try:
+            rows = api.decode_monitor(msg)
+        except ValueError as exc:
+            self.rejected_monitor += 1
+            self._refuse("monitor message", str(exc))
             return
-        rows = data.reshape(-1, n)
-        for t, volts in rows[:, :2]:
+        for t, volts in rows[:, [api.M_STAMP, api.M_VOLTAGE]]:
             self.ctrl.observe_voltage(float(t), float(volts))
-        stamp, x = float(rows[-1, 0]), float(rows[-1, 2])
+        stamp, x = float(rows[-1, api.M_STAMP]), float(rows[-1, api.M_SLIDER])
         self.latest = (stamp, x)
         move = self.ctrl.move
         seen = len(move.history) if move is not None else 0
@@ -185,14 +177,8 @@ class PositionControllerNode(Node):
     def _send(self, commands):
         for _, samples, final in commands:
             for k in range(0, samples.size, CHUNK_SAMPLES):
-                part = samples[k:k + CHUNK_SAMPLES]
                 last = final and k + CHUNK_SAMPLES >= samples.size
-                msg = Float64MultiArray()
-                msg.layout.dim = [MultiArrayDimension(
-                    label=BURST_END_LABEL if last else "samples", size=part.size,
-                    stride=part.size)]
-                msg.data = array.array("d", part)
-                self.pub_stream.publish(msg)
+                self.pub_stream.publish(api.encode_chunk(samples[k:k + CHUNK_SAMPLES], last))
 
     def _publish_state(self):
         if self.ctrl.state != self._published_state:
@@ -214,19 +200,13 @@ class PositionControllerNode(Node):
             return str(exc)
         return None
 
-    def count_invalid_parameters(self, params):
-        """Count refused updates, including those rclpy's descriptor checks refuse."""
-        result, _ = validate_updates(self.specs, params, extra=self._check_settings)
-        if not result.successful:
-            self.rejected_params += 1
-            self.get_logger().warning(f"parameter update refused: {result.reason}")
-        return params
+    def check_parameters(self, params):
+        """On-set: the settings the new values make must be valid (all or nothing)."""
+        return validate_updates(self.specs, params, extra=self._check_settings)
 
-    def on_parameters(self, params):
-        """Validate run-time changes (all or nothing); they apply from the next burst."""
-        result, accepted = validate_updates(self.specs, params, extra=self._check_settings)
-        if not result.successful:
-            return result
+    def apply_parameters(self, params):
+        """Post-set: apply the accepted values; they take effect from the next burst."""
+        accepted = accepted_values(self.specs, params)
         self.values.update(accepted)
         changes = {k: v for k, v in accepted.items() if k in SETTING_NAMES}
         if changes:
@@ -235,12 +215,12 @@ class PositionControllerNode(Node):
             self.diag_timer = replace_timer(self, self.diag_timer,
                                             1.0 / accepted["diagnostics_rate"],
                                             self.on_diagnostics)
-        return result
 
     def on_diagnostics(self):
         """State, target, error, steps, settling time, refusals."""
         values = self.ctrl.status()
         values["rejected_parameters"] = str(self.rejected_params)
+        values["rejected_monitor_messages"] = str(self.rejected_monitor)
         values["measured_position_m"] = "" if self.latest is None else f"{self.latest[1]:.9e}"
         state = self.ctrl.state
         if state == "failed":

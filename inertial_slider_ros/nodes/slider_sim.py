@@ -4,43 +4,32 @@ Subscribes ``piezo/voltage_waveform`` (std_msgs/Float64MultiArray, a sample stre
 ``sample_rate``) and ``piezo/voltage`` (std_msgs/Float64, a held set-point); publishes
 ``slider/joint_states`` (sensor_msgs/JointState, names ``slider`` and ``piezo``) at
 ``publish_rate``, the same instants batched with the plate voltage on ``slider/monitor``
-(std_msgs/Float64MultiArray, :data:`MONITOR_COLUMNS`), ``/diagnostics`` and, with
-``publish_clock``, ``/clock``. Service
-``slider/reset`` (std_srvs/Trigger). All physics is the core's
-(:class:`~inertial_slider_ros.physics.integrator.Simulator` and
-:class:`~inertial_slider_ros.physics.drive.VoltageSource`); this node only keeps the
-plant in lock-step with the clock and translates messages.
+(std_msgs/Float64MultiArray, rows of ``interface.MONITOR_COLUMNS``), ``/diagnostics`` and,
+with ``publish_clock``, ``/clock``. Service ``slider/reset`` (std_srvs/Trigger). All
+physics is the core's: one :class:`~inertial_slider_ros.physics.rig.Rig` (amplifier and
+plant); this node only keeps the rig in lock-step with the clock and translates messages
+(names and layouts: :mod:`inertial_slider_ros.nodes.interface`).
 """
 
-import array
 import math
 import sys
 import time
 
 import numpy as np
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 
 from ..physics.config import DEFAULT_MAX_VOLTAGE, default_config_path, load_config
-from ..physics.drive import COUNT_NAMES, VoltageSource
-from ..physics.run import make_simulator
-from .common import (COMMAND_QOS, STATE_QOS, ParameterSpec, Throttle, declare_all,
+from ..physics.drive import COUNT_NAMES
+from ..physics.rig import R_F, R_V, R_VA, R_VS, R_XA, R_XS, Rig
+from . import interface as api
+from .common import (ParameterNode, ParameterSpec, Throttle, accepted_values, declare_all,
                      publish_status, replace_timer, spin_node, validate_updates)
-
-#: Default stream rate: 250 kHz puts the paper's 4 us drop on exactly one sample interval.
-DEFAULT_SAMPLE_RATE = 250000.0
-#: Label of the first layout dimension of a stream chunk that ends a burst: after it the
-#: amplifier holds the chunk's last value (no underrun). Other chunks say "samples".
-BURST_END_LABEL = "samples_end"
-#: Columns of slider/monitor: what a controller needs, batched (one message per update,
-#: rather than one joint state per instant, whose callbacks cost a Python node a core).
-MONITOR_COLUMNS = ("stamp_s", "voltage_V", "slider_position_m", "piezo_position_m")
+from .interface import DEFAULT_SAMPLE_RATE
 
 
 def parameter_specs():
@@ -77,7 +66,7 @@ def parameter_specs():
     }
 
 
-class SliderSim(Node):
+class SliderSim(ParameterNode):
     """The simulated positioner."""
 
     def __init__(self, **kwargs):
@@ -86,41 +75,39 @@ class SliderSim(Node):
         self.specs = parameter_specs()
         self.values = declare_all(self, self.specs)
         self.config = load_config(self.values["config_file"])
-        self.sim = make_simulator(self.config)
-        fs = self.values["sample_rate"]
         max_v = self.values["max_voltage"]
         if max_v < 0:
             max_v = self.config.max_voltage or DEFAULT_MAX_VOLTAGE
-        self.source = VoltageSource(fs, max_v, self.values["slew_rate"],
-                                    self.values["latency"], self.values["underrun"])
-        one_sample = [[1.0 / fs, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]
-        self.sim.prepare(one_sample)            # step matrices for the sample interval
-        self.sim.advance(one_sample)            # load the compiled kernel before the clock
-        self.sim.reset()
+        self.rig = Rig(self.config, self.values["sample_rate"], max_v,
+                       self.values["slew_rate"], self.values["latency"],
+                       self.values["underrun"])
+        self.sim, self.source = self.rig.sim, self.rig.source
         self.throttle = Throttle(1.0)
-        self.rejected_params = 0
         self.late_updates = 0
-        self.pub_state = self.create_publisher(JointState, "slider/joint_states", STATE_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.pub_clock = (self.create_publisher(Clock, "/clock", 10)
+        self.pub_state = self.create_publisher(JointState, api.TOPIC_JOINT_STATES,
+                                               api.STATE_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, api.TOPIC_DIAGNOSTICS, 10)
+        self.pub_clock = (self.create_publisher(Clock, api.TOPIC_CLOCK, 10)
                           if self.values["publish_clock"] else None)
-        self.pub_monitor = (self.create_publisher(Float64MultiArray, "slider/monitor",
-                                                  STATE_QOS)
+        self.pub_monitor = (self.create_publisher(Float64MultiArray, api.TOPIC_MONITOR,
+                                                  api.STATE_QOS)
                             if self.values["publish_monitor"] else None)
         self.end_stop_seen = 0                   # end-stop contacts counted at diagnostics
-        self.create_subscription(Float64MultiArray, "piezo/voltage_waveform",
-                                 self.on_waveform, COMMAND_QOS)
-        self.create_subscription(Float64, "piezo/voltage", self.on_setpoint, COMMAND_QOS)
-        self.create_service(Trigger, "slider/reset", self.on_reset)
-        self.add_pre_set_parameters_callback(self.count_invalid_parameters)
-        self.add_on_set_parameters_callback(self.on_parameters)
+        self.create_subscription(Float64MultiArray, api.TOPIC_WAVEFORM, self.on_waveform,
+                                 api.COMMAND_QOS)
+        self.create_subscription(Float64, api.TOPIC_VOLTAGE, self.on_setpoint,
+                                 api.COMMAND_QOS)
+        self.create_service(Trigger, api.SERVICE_RESET, self.on_reset)
+        self.add_on_set_parameters_callback(self.check_parameters)
+        self.add_post_set_parameters_callback(self.apply_parameters)
         self._restart_clock()
         self.timer = self.create_timer(self._tick_period(), self.on_tick)
         self.diag_timer = self.create_timer(1.0 / self.values["diagnostics_rate"],
                                             self.on_diagnostics)
         self.get_logger().info(
             f"simulating {self.values['config_file']} ({self.config.actuator['model']} plant, "
-            f"{self.config.friction.model} friction), stream at {fs:g} Hz")
+            f"{self.config.friction.model} friction), stream at "
+            f"{self.values['sample_rate']:g} Hz")
 
     # -- time keeping -------------------------------------------------------------------
     def _wall(self):
@@ -129,7 +116,6 @@ class SliderSim(Node):
         return time.monotonic()
 
     def _restart_clock(self):
-        self.samples_done = 0                    # samples integrated since the (re)start
         self.next_publish = 0                    # index of the next published instant
         self.wall0 = self._wall()
         self.stamp0 = 0 if self.pub_clock else self.get_clock().now().nanoseconds
@@ -138,7 +124,7 @@ class SliderSim(Node):
 
     def plant_time(self):
         """Plant time since the last (re)start (s)."""
-        return self.samples_done / self.source.sample_rate
+        return self.rig.time
 
     # -- callbacks ------------------------------------------------------------------------
     def _refused(self, kind, reason):
@@ -148,13 +134,13 @@ class SliderSim(Node):
 
     def on_waveform(self, msg):
         """Queue a chunk of the stream; refuse malformed ones."""
-        layout = msg.layout.dim
-        if layout and layout[0].size not in (0, len(msg.data)):
+        try:
+            samples, final = api.decode_chunk(msg)
+        except ValueError as exc:
             self.source.counts["rejected_chunks"] += 1
-            self._refused("waveform chunk", "layout size does not match the data length")
+            self._refused("waveform chunk", str(exc))
             return
-        final = bool(layout) and layout[0].label == BURST_END_LABEL
-        reason = self.source.push_chunk(msg.data, final=final)
+        reason = self.source.push_chunk(samples, final=final)
         if reason:
             self._refused("waveform chunk", reason)
 
@@ -166,34 +152,28 @@ class SliderSim(Node):
 
     def on_reset(self, request, response):
         """Put the plant back at rest at zero."""
-        self.sim.reset()
-        self.source.reset()
+        self.rig.reset()
         self._restart_clock()
         response.success = True
         response.message = "plant at rest at zero"
         self.get_logger().info("reset: plant at rest at zero")
         return response
 
-    def count_invalid_parameters(self, params):
-        """Count refused updates, including those rclpy's descriptor checks refuse."""
-        result, _ = validate_updates(self.specs, params)
-        if not result.successful:
-            self.rejected_params += 1
-            self.get_logger().warning(f"parameter update refused: {result.reason}")
-        return params
+    def check_parameters(self, params):
+        """On-set: what the descriptors cannot check (rclpy checked type and range)."""
+        return validate_updates(self.specs, params)
 
-    def on_parameters(self, params):
-        """Validate run-time parameter changes; apply only after success."""
-        result, accepted = validate_updates(self.specs, params)
-        if not result.successful:
-            return result
+    def apply_parameters(self, params):
+        """Post-set: apply the accepted values."""
+        accepted = accepted_values(self.specs, params)
         self.values.update(accepted)
         src = self.source
         for name in ("latency", "underrun", "slew_rate"):
             if name in accepted:
                 setattr(src, name, accepted[name])
-        if "max_voltage" in accepted and accepted["max_voltage"] > 0:
-            src.max_voltage = accepted["max_voltage"]
+        if "max_voltage" in accepted:
+            src.max_voltage = (accepted["max_voltage"] if accepted["max_voltage"] > 0 else
+                               self.config.max_voltage or DEFAULT_MAX_VOLTAGE)
         if "time_scale" in accepted:
             self.wall0 = self._wall() - self.plant_time() / accepted["time_scale"]
         if "publish_rate" in accepted or "update_rate" in accepted:
@@ -203,26 +183,12 @@ class SliderSim(Node):
             self.diag_timer = replace_timer(self, self.diag_timer,
                                             1.0 / accepted["diagnostics_rate"],
                                             self.on_diagnostics)
-        return result
 
     def _tick_period(self):
         return 1.0 / min(self.values["publish_rate"], self.values["update_rate"])
 
-    def _merge_block(self):
-        """Largest block (<= 64 samples) that divides the samples per publish interval."""
-        per = self.source.sample_rate / self.values["publish_rate"]
-        if abs(per - round(per)) > 1e-9:
-            return 1
-        per = int(round(per))
-        return max(d for d in range(1, min(64, per) + 1) if per % d == 0)
-
     def on_tick(self):
-        """Advance the plant to the clock; publish the state at each publish instant.
-
-        One integration call per tick: the pieces of all due publish intervals go in
-        together (merged blocks never straddle a publish instant) and the states at the
-        instants are read from the per-piece output rows.
-        """
+        """Advance the rig to the clock; publish the state at each publish instant."""
         fs = self.source.sample_rate
         rate = self.values["publish_rate"]
         target = (self._wall() - self.wall0) * self.values["time_scale"]
@@ -238,54 +204,23 @@ class SliderSim(Node):
         elif due > 2 * max(1.0, rate / self.values["update_rate"]):
             self.late_updates += 1      # the update came more than one period late
         instants = self.next_publish + np.arange(due)
-        bounds = np.rint(instants / rate * fs).astype(np.int64) - self.samples_done
-        total = int(bounds[-1])
-        if total > 0:
-            rows = self.source.pieces(total, block=self._merge_block())
-            out, _ = self.sim.advance(rows)
-            ends = np.rint(np.cumsum(rows[:, 0]) * fs).astype(np.int64)
-            picks = np.searchsorted(ends, bounds)
-            self.samples_done += total
-        else:
-            out, picks = None, None
-        monitor = np.empty((due, len(MONITOR_COLUMNS)))
+        rows = self.rig.advance_to(np.maximum(np.rint(instants / rate * fs).astype(np.int64),
+                                              self.rig.samples_done))
+        stamps_s = instants / rate
         for j in range(due):
-            if out is None or bounds[j] <= 0:
-                snap = self.sim.snapshot()
-                volts = self.source.output
-            else:
-                row = out[min(picks[j], out.shape[0] - 1)]
-                snap = {"x_s": row[1], "v_s": row[2], "x_a": row[3], "v_a": row[4],
-                        "F": row[5]}
-                volts = row[7]
-            self._publish_snapshot(instants[j] / rate, snap)
-            monitor[j, 1:] = volts, snap["x_s"], snap["x_a"]
+            r = rows[j]
+            self.pub_state.publish(api.joint_state(self._stamp(stamps_s[j]), r[R_XS],
+                                                   r[R_XA], r[R_VS], r[R_VA], r[R_F]))
         if self.pub_monitor is not None:
-            monitor[:, 0] = self.stamp0 * 1e-9 + instants / rate    # the states' stamps
-            msg = Float64MultiArray()
-            msg.layout.dim = [
-                MultiArrayDimension(label="instants", size=due, stride=monitor.size),
-                MultiArrayDimension(label=",".join(MONITOR_COLUMNS), size=monitor.shape[1],
-                                    stride=monitor.shape[1])]
-            msg.data = array.array("d", monitor.ravel())
-            self.pub_monitor.publish(msg)
+            monitor = np.column_stack([self.stamp0 * 1e-9 + stamps_s, rows[:, R_V],
+                                       rows[:, R_XS], rows[:, R_XA]])
+            self.pub_monitor.publish(api.encode_monitor(monitor))
         self.next_publish += due
         if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=self._stamp(self.plant_time())))
 
     def _stamp(self, plant_t):
-        ns = self.stamp0 + int(round(plant_t * 1e9))
-        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-    def _publish_snapshot(self, plant_t, snap):
-        msg = JointState()
-        msg.header.stamp = self._stamp(plant_t)
-        msg.header.frame_id = "slider_base"
-        msg.name = ["slider", "piezo"]
-        msg.position = array.array("d", (snap["x_s"], snap["x_a"]))
-        msg.velocity = array.array("d", (snap["v_s"], snap["v_a"]))
-        msg.effort = array.array("d", (-snap["F"], snap["F"]))
-        self.pub_state.publish(msg)
+        return api.time_msg(self.stamp0 + int(round(plant_t * 1e9)))
 
     def on_diagnostics(self):
         """Publish real-time factor, late updates, underruns, stick/slip, rejected inputs."""
@@ -311,9 +246,9 @@ class SliderSim(Node):
             "rejected_parameters": str(self.rejected_params),
         }
         values.update({k: str(counts[k]) for k in COUNT_NAMES})
-        values.update({f"integrator_{k}": str(v) for k, v in
-                       zip(("accepted_steps", "rejected_steps"), self.sim.counters[:2])})
-        hits = int(self.sim.counters[8])
+        values["integrator_accepted_steps"] = str(self.sim.counter("accepted"))
+        values["integrator_rejected_steps"] = str(self.sim.counter("rejected"))
+        hits = self.sim.counter("end_stop")
         if hits > self.end_stop_seen or snap["end_stop"]:
             side = "upper" if snap["x_s"] > 0 else "lower"
             values["end_stop"] = side

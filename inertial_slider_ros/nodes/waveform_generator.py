@@ -7,41 +7,42 @@ the direction, then the stream stops (its last chunk marked as the end of the bu
 the simulator holds 0 V without counting an underrun). In a stick-slip driver's terms:
 ``step_frequency`` and ``amplitude`` and a number of steps on ``waveform/steps``.
 Waveform parameters may change at run time; a change takes effect at the next period
-boundary.
+boundary. Their defaults are the waveform section of the device file ``config_file``
+(the paper's drive in the shipped configs).
 """
 
-import array
 import math
 import sys
 import time
 
-import numpy as np
-from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray, Int64, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray, Int64
 
-from ..control import vendor_waveform
-from ..physics.waveforms import SHAPES, Waveform
-from .common import (COMMAND_QOS, ParameterSpec, declare_all, replace_timer, spin_node,
-                     validate_updates)
-from .slider_sim import BURST_END_LABEL, DEFAULT_SAMPLE_RATE
+from ..physics.config import load_config
+from ..physics.waveforms import SHAPES, PeriodStream, Waveform, vendor_waveform
+from . import interface as api
+from .common import (ParameterNode, ParameterSpec, accepted_values, declare_all,
+                     declare_config_file, replace_timer, spin_node, validate_updates)
 
 WAVEFORM_KEYS = ("shape", "amplitude", "rise_time", "drop_time", "delay_time", "direction")
 
 
-def parameter_specs():
-    """The node's parameters (name -> spec)."""
+def parameter_specs(drive):
+    """The node's parameters but config_file (name -> spec).
+
+    ``drive`` is the device file's Waveform, whose values are the defaults.
+    """
     return {
-        "shape": ParameterSpec("exponential", "rise shape of eq. 7", choices=SHAPES),
-        "amplitude": ParameterSpec(300.0, "V0 (V)", 0.0, 5000.0),
-        "rise_time": ParameterSpec(12e-3, "t_r (s)", 1e-6, 10.0),
-        "drop_time": ParameterSpec(4e-6, "t_d (s)", 1e-7, 10.0),
-        "delay_time": ParameterSpec(3e-3, "t_D (s)", 0.0, 10.0),
-        "direction": ParameterSpec(1, "+1 forward, -1 reverse", -1, 1),
+        "shape": ParameterSpec(drive.shape, "rise shape of eq. 7", choices=SHAPES),
+        "amplitude": ParameterSpec(float(drive.amplitude), "V0 (V)", 0.0, 5000.0),
+        "rise_time": ParameterSpec(float(drive.rise_time), "t_r (s)", 1e-6, 10.0),
+        "drop_time": ParameterSpec(float(drive.drop_time), "t_d (s)", 1e-7, 10.0),
+        "delay_time": ParameterSpec(float(drive.delay_time), "t_D (s)", 0.0, 10.0),
+        "direction": ParameterSpec(int(drive.direction), "+1 forward, -1 reverse", -1, 1),
         "step_frequency": ParameterSpec(0.0, "vendor style: steps per second (Hz); > 0 sets "
                                         "rise_time and delay_time from it (the period less "
                                         "the drop, split 4:1 as in the paper); 0 uses them "
                                         "as given", 0.0, 20000.0),
-        "sample_rate": ParameterSpec(DEFAULT_SAMPLE_RATE, "stream rate (Hz), shared with "
+        "sample_rate": ParameterSpec(api.DEFAULT_SAMPLE_RATE, "stream rate (Hz), shared with "
                                      "slider_sim", 1e3, 1e7, read_only=True),
         "chunk_time": ParameterSpec(5e-3, "length of one published chunk (s)", 1e-5, 0.5),
         "lead_time": ParameterSpec(50e-3, "how far the stream runs ahead of the clock (s)",
@@ -51,62 +52,23 @@ def parameter_specs():
     }
 
 
-class PeriodStream:
-    """Samples of a periodic drive, one period at a time; no ROS in here.
-
-    Sample k of a period is the voltage at (k+1)/sample_rate after the period's start, so
-    that a receiver interpolating from the previous sample plays the waveform exactly.
-    """
-
-    def __init__(self, sample_rate):
-        """Start idle with no period queued."""
-        self.sample_rate = sample_rate
-        self.pending = []           # samples not yet sent
-        self.periods_left = 0       # counted mode: periods still to generate
-        self.direction = 1
-
-    def period_samples(self, waveform):
-        """One period's samples for the waveform."""
-        n = int(round(waveform.period * self.sample_rate))
-        return waveform.voltage(np.arange(1, n + 1) / self.sample_rate)
-
-    def take(self, n, waveform_factory, continuous):
-        """Up to n samples; new periods are built with the waveform current at their start."""
-        out = []
-        have = 0
-        while have < n:
-            if not self.pending:
-                if continuous:
-                    wf = waveform_factory(None)
-                elif self.periods_left > 0:
-                    wf = waveform_factory(self.direction)
-                    self.periods_left -= 1
-                else:
-                    break
-                self.pending = [self.period_samples(wf)]
-            chunk = self.pending[0]
-            k = min(n - have, chunk.size)
-            out.append(chunk[:k])
-            have += k
-            rest = chunk[k:]
-            self.pending = [rest] if rest.size else []
-        return np.concatenate(out) if out else np.empty(0)
-
-
-class WaveformGenerator(Node):
+class WaveformGenerator(ParameterNode):
     """Publishes the drive as a contiguous sample stream."""
 
     def __init__(self, **kwargs):
         """Declare parameters and start streaming."""
         super().__init__("waveform_generator", **kwargs)
-        self.specs = parameter_specs()
+        path = declare_config_file(self, "device YAML whose waveform section gives the "
+                                   "drive's defaults")
+        self.specs = parameter_specs(load_config(path).waveform)
         self.values = declare_all(self, self.specs)
         self.waveform = self._waveform_from(self.values)
         self.stream = PeriodStream(self.values["sample_rate"])
-        self.pub = self.create_publisher(Float64MultiArray, "piezo/voltage_waveform",
-                                         COMMAND_QOS)
-        self.create_subscription(Int64, "waveform/steps", self.on_steps, COMMAND_QOS)
-        self.add_on_set_parameters_callback(self.on_parameters)
+        self.pub = self.create_publisher(Float64MultiArray, api.TOPIC_WAVEFORM,
+                                         api.COMMAND_QOS)
+        self.create_subscription(Int64, api.TOPIC_STEPS, self.on_steps, api.COMMAND_QOS)
+        self.add_on_set_parameters_callback(self.check_parameters)
+        self.add_post_set_parameters_callback(self.apply_parameters)
         self.sent = 0                  # samples published since the stream (re)started
         self.wall0 = None
         self.timer = self.create_timer(self.values["chunk_time"], self.on_timer)
@@ -124,27 +86,27 @@ class WaveformGenerator(Node):
 
     def _check_waveform(self, accepted):
         merged = {**self.values, **accepted}
+        if merged["direction"] == 0:
+            return "direction must be +1 or -1"
         try:
             self._waveform_from(merged)
         except ValueError as exc:
             return str(exc)
-        if merged["direction"] == 0:
-            return "direction must be +1 or -1"
         return None
 
-    def on_parameters(self, params):
-        """Validate changes; waveform changes apply from the next period."""
-        result, accepted = validate_updates(self.specs, params, extra=self._check_waveform)
-        if not result.successful:
-            self.get_logger().warning(f"parameter update refused: {result.reason}")
-            return result
+    def check_parameters(self, params):
+        """On-set: the drive the new values describe must be valid (all or nothing)."""
+        return validate_updates(self.specs, params, extra=self._check_waveform)
+
+    def apply_parameters(self, params):
+        """Post-set: waveform changes apply from the next period."""
+        accepted = accepted_values(self.specs, params)
         self.values.update(accepted)
         if any(k in accepted for k in WAVEFORM_KEYS + ("step_frequency",)):
             self.waveform = self._waveform_from(self.values)
         if "chunk_time" in accepted:
             self.timer = replace_timer(self, self.timer, accepted["chunk_time"],
                                        self.on_timer)
-        return result
 
     def on_steps(self, msg):
         """Run |n| periods in the direction of n's sign, then stop."""
@@ -155,8 +117,7 @@ class WaveformGenerator(Node):
         if self.values["continuous"]:
             self.values["continuous"] = False
             self.get_logger().info("waveform/steps received: switching to counted periods")
-        self.stream.direction = 1 if n > 0 else -1
-        self.stream.periods_left += abs(n)
+        self.stream.add_periods(n)
         self.get_logger().info(f"running {abs(n)} period(s) {'forward' if n > 0 else 'back'}")
 
     def _factory(self, direction):
@@ -182,13 +143,8 @@ class WaveformGenerator(Node):
             if samples.size == 0:
                 self.wall0, self.sent = None, 0     # idle: the next burst starts afresh
                 return
-            last = (not self.values["continuous"] and self.stream.periods_left == 0
-                    and not self.stream.pending)
-            msg = Float64MultiArray()
-            msg.layout.dim = [MultiArrayDimension(label=BURST_END_LABEL if last else "samples",
-                                                  size=samples.size, stride=samples.size)]
-            msg.data = array.array("d", samples)
-            self.pub.publish(msg)
+            last = not self.values["continuous"] and self.stream.idle
+            self.pub.publish(api.encode_chunk(samples, final=last))
             self.sent += samples.size
             ahead = self.sent / fs - (now - self.wall0)
             if not math.isfinite(ahead):

@@ -1,4 +1,4 @@
-"""Device-and-drive configuration files (INTERFACES.md, "Configuration files").
+"""Device-and-drive configuration files (docs/interfaces.md, "Device files").
 
 One YAML file describes one slider, actuator, friction law and drive. Loading checks
 every key: an unknown key, a missing key, a wrong type, NaN or a value outside its range
@@ -229,7 +229,7 @@ def lumped_plant(act, slider_mass, preload):
 
 
 def load_plant_file(path, slider_mass, preload=0.0) -> ModalPlant:
-    """Read a reduced plant file (INTERFACES.md format)."""
+    """Read a reduced plant file (docs/interfaces.md, "Plant file")."""
     try:
         data = read_yaml(path)
     except FileNotFoundError:

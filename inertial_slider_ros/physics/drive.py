@@ -23,6 +23,10 @@ from collections import deque
 import numpy as np
 
 
+#: Default stream rate (Hz): 250 kHz puts the paper's 4 us drop on exactly one sample
+#: interval. The nodes, the offline closed loop and the rig share it.
+DEFAULT_SAMPLE_RATE = 250000.0
+
 COUNT_NAMES = ("rejected_chunks", "empty_chunks", "oversized_chunks", "rejected_setpoints",
                "clipped_samples", "overflow_samples", "underruns", "held_samples")
 

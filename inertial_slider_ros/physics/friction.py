@@ -1,4 +1,4 @@
-"""Friction laws at the slider-plate contact (MODEL.md section 5, paper section II-B).
+"""Friction laws at the slider-plate contact (docs/model.md section 5, paper section II-B).
 
 Sign convention: ``F`` is the friction force that opposes a positive relative velocity
 ``v = x_s' - x_a'``; the slider receives ``-F`` and the actuator ``+F``.
@@ -22,13 +22,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-GRAVITY = 9.81  # m/s^2, MODEL.md section 3
+GRAVITY = 9.81  # m/s^2, docs/model.md section 3
 
 MODELS = ("coulomb", "stribeck", "karnopp", "exponential", "lugre")
 MODEL_ID = {name: i for i, name in enumerate(MODELS)}
 
-#: Layout of the parameter vector handed to the kernel.
+#: Layout of the parameter vector handed to the kernel; the index constants below are
+#: derived from it and used wherever the vector is read (kernel, reference, tests).
 PARAM_FIELDS = ("model", "F_c", "F_s", "v_s", "delta", "k_v", "dv", "sigma0", "sigma1")
+P_MODEL = PARAM_FIELDS.index("model")       # MODEL_ID of the law
+P_FC = PARAM_FIELDS.index("F_c")            # kinetic (Coulomb) force mu_k N (N)
+P_FS = PARAM_FIELDS.index("F_s")            # static force mu_s N (N)
+P_VS = PARAM_FIELDS.index("v_s")            # Stribeck velocity (m/s)
+P_DELTA = PARAM_FIELDS.index("delta")       # Stribeck exponent
+P_KV = PARAM_FIELDS.index("k_v")            # viscous coefficient, sigma2 for LuGre (N s/m)
+P_DV = PARAM_FIELDS.index("dv")             # Karnopp stick band (m/s)
+P_SIGMA0 = PARAM_FIELDS.index("sigma0")     # LuGre bristle stiffness (N/m)
+P_SIGMA1 = PARAM_FIELDS.index("sigma1")     # LuGre micro-damping (N s/m)
 
 
 @dataclass(frozen=True)
@@ -71,9 +81,12 @@ class Friction:
     def params(self, normal_force: float) -> np.ndarray:
         """The kernel's parameter vector (:data:`PARAM_FIELDS`)."""
         f_c, f_s = self.forces(normal_force)
-        delta = 2.0 if self.model == "exponential" else self.stribeck_exponent
-        return np.array([MODEL_ID[self.model], f_c, f_s, self.stribeck_velocity, delta,
-                         self.viscous, self.stick_velocity, self.sigma0, self.sigma1])
+        values = {"model": MODEL_ID[self.model], "F_c": f_c, "F_s": f_s,
+                  "v_s": self.stribeck_velocity,
+                  "delta": 2.0 if self.model == "exponential" else self.stribeck_exponent,
+                  "k_v": self.viscous, "dv": self.stick_velocity, "sigma0": self.sigma0,
+                  "sigma1": self.sigma1}
+        return np.array([values[name] for name in PARAM_FIELDS], dtype=float)
 
     def presliding_distance(self, normal_force: float) -> float:
         """Steady LuGre bristle deflection F_c / sigma0 (m): the scale of pre-sliding."""

@@ -1,4 +1,4 @@
-"""Converged, faster-than-real-time integrator of the stick-slip plant (MODEL.md section 6).
+"""Converged, faster-than-real-time integrator of the stick-slip plant (docs/model.md section 6).
 
 How it works
 ------------
@@ -32,7 +32,9 @@ import numpy as np
 import scipy.linalg
 from numba import njit
 
-from .friction import MODEL_ID
+from .friction import (MODEL_ID, P_DELTA, P_DV, P_FC, P_FS, P_KV, P_MODEL, P_SIGMA0,
+                       P_SIGMA1, P_VS)
+from .waveforms import PIECE_COLUMNS
 
 LUGRE = MODEL_ID["lugre"]
 KARNOPP = MODEL_ID["karnopp"]
@@ -42,13 +44,40 @@ MODE_STICK = 0
 RING_STEPS = 4.0  # steps per period of the fastest lightly damped mode while it rings
 MODE_SMOOTH = 2   # LuGre: no stick state, one smooth system
 
+# The kernel's vectors are read through index constants, each derived from the one tuple
+# that names the vector's slots (numba folds module-level integers into constants).
+
 #: Counter slots of :attr:`Simulator.counters`.
 COUNTERS = ("accepted", "rejected", "floor", "breakaway", "stick", "reversal", "solver",
             "evaluations", "end_stop")
+(C_ACCEPTED, C_REJECTED, C_FLOOR, C_BREAKAWAY, C_STICK, C_REVERSAL, C_SOLVER,
+ C_EVALUATIONS, C_END_STOP) = (COUNTERS.index(n) for n in COUNTERS)
 
-#: Columns of the per-piece output rows.
+#: Slots of the integration state :attr:`Simulator.state` (besides the vector y).
+STATE_FIELDS = ("t", "z", "F", "delta", "mode", "trace_count", "t_last")
+S_T, S_Z, S_F, S_DELTA, S_MODE, S_TRACE_COUNT, S_T_LAST = (STATE_FIELDS.index(n)
+                                                           for n in STATE_FIELDS)
+
+#: Columns of the per-piece output rows (SI units; mode -1/+1 sliding, 0 stuck, 2 LuGre).
 OUT_COLUMNS = ("t", "x_s", "v_s", "x_a", "v_a", "F", "mode", "V")
+O_T, O_XS, O_VS, O_XA, O_VA, O_F, O_MODE, O_V = (OUT_COLUMNS.index(n) for n in OUT_COLUMNS)
+
+#: Columns of the trace rows (``trace_dt``); v is the relative velocity x_s' - x_a'.
 TRACE_COLUMNS = ("t", "x_s", "x_a", "V", "F", "v")
+TR_T, TR_XS, TR_XA, TR_V, TR_F, TR_VREL = (TRACE_COLUMNS.index(n) for n in TRACE_COLUMNS)
+
+#: Slots of the error-bound vector: the slider's position (m) and velocity (m/s).
+TOLERANCE_FIELDS = ("x", "v")
+TOL_X, TOL_V = (TOLERANCE_FIELDS.index(n) for n in TOLERANCE_FIELDS)
+
+#: Piece columns (:data:`~inertial_slider_ros.physics.waveforms.PIECE_COLUMNS`).
+PC_DURATION, PC_C0, PC_C1, PC_C2, PC_C3, PC_CE, PC_MU = (PIECE_COLUMNS.index(n)
+                                                         for n in PIECE_COLUMNS)
+
+#: What one LuGre step's moments solve returns: z at the step's end, the friction impulse
+#: and first moment, and their derivatives with respect to the end velocity.
+MOMENT_FIELDS = ("z1", "j0", "j1", "dz1", "dj0", "dj1")
+M_Z1, M_J0, M_J1, M_DZ1, M_DJ0, M_DJ1 = (MOMENT_FIELDS.index(n) for n in MOMENT_FIELDS)
 
 
 # -------------------------------------------------------------------------------------------
@@ -119,10 +148,10 @@ class Ladder:
 def _voltage(pc, s):
     """Value and derivative of a piece's analytic voltage at local time s."""
     e = 0.0
-    if pc[5] != 0.0:
-        e = pc[5] * math.exp(pc[6] * s)
-    v = pc[1] + s * (pc[2] + s * (pc[3] + s * pc[4])) + e
-    dv = pc[2] + s * (2.0 * pc[3] + 3.0 * s * pc[4]) + pc[6] * e
+    if pc[PC_CE] != 0.0:
+        e = pc[PC_CE] * math.exp(pc[PC_MU] * s)
+    v = pc[PC_C0] + s * (pc[PC_C1] + s * (pc[PC_C2] + s * pc[PC_C3])) + e
+    dv = pc[PC_C1] + s * (2.0 * pc[PC_C2] + 3.0 * s * pc[PC_C3]) + pc[PC_MU] * e
     return v, dv
 
 
@@ -173,31 +202,32 @@ def _dot(a, b):
 @njit(cache=True, inline='always')
 def _level_of(speed, p):
     """Sliding force level g(|v|) = F_c + (F_s - F_c) exp(-(|v|/v_s)^delta)."""
-    if p[0] == COULOMB or p[0] == KARNOPP:
-        return p[1]
-    r = speed / p[3]
-    x = r * r if p[4] == 2.0 else r ** p[4]
-    return p[1] + (p[2] - p[1]) * math.exp(-x)
+    if p[P_MODEL] == COULOMB or p[P_MODEL] == KARNOPP:
+        return p[P_FC]
+    r = speed / p[P_VS]
+    x = r * r if p[P_DELTA] == 2.0 else r ** p[P_DELTA]
+    return p[P_FC] + (p[P_FS] - p[P_FC]) * math.exp(-x)
 
 
 @njit(cache=True, inline='always')
 def _slip_law(v, s, p):
     """Ideal-law sliding force in direction s and its derivative d F / d v."""
     speed = abs(v)
-    f = s * _level_of(speed, p) + p[5] * v
-    df = p[5]
-    if p[0] != COULOMB and p[0] != KARNOPP and speed > 0.0:
-        x = (speed / p[3]) ** p[4]
-        df += -s * (p[2] - p[1]) * math.exp(-x) * p[4] * x / speed * (1.0 if v > 0 else -1.0)
+    f = s * _level_of(speed, p) + p[P_KV] * v
+    df = p[P_KV]
+    if p[P_MODEL] != COULOMB and p[P_MODEL] != KARNOPP and speed > 0.0:
+        x = (speed / p[P_VS]) ** p[P_DELTA]
+        df += (-s * (p[P_FS] - p[P_FC]) * math.exp(-x) * p[P_DELTA] * x / speed
+               * (1.0 if v > 0 else -1.0))
     return f, df
 
 
 @njit(cache=True, inline='always')
 def _solve_ideal(vpred, kap, s, p):
     """End-of-step relative velocity and force for an ideal law while sliding."""
-    if p[0] == COULOMB or p[0] == KARNOPP:
-        v = (vpred + kap * s * p[1]) / (1.0 - kap * p[5])
-        return v, s * p[1] + p[5] * v, True
+    if p[P_MODEL] == COULOMB or p[P_MODEL] == KARNOPP:
+        v = (vpred + kap * s * p[P_FC]) / (1.0 - kap * p[P_KV])
+        return v, s * p[P_FC] + p[P_KV] * v, True
     v = vpred + kap * _slip_law(vpred, s, p)[0]
     for _ in range(50):
         f, df = _slip_law(v, s, p)
@@ -212,12 +242,12 @@ def _solve_ideal(vpred, kap, s, p):
 @njit(cache=True, inline='always')
 def _speed_law(speed, p):
     """Bristle rate alpha = sigma0 |v| / g(|v|) and its derivative in |v|."""
-    r = speed / p[3]
-    x = r * r if p[4] == 2.0 else r ** p[4]
-    ex = (p[2] - p[1]) * math.exp(-x)
-    s0_over_g = p[7] / (p[1] + ex)
+    r = speed / p[P_VS]
+    x = r * r if p[P_DELTA] == 2.0 else r ** p[P_DELTA]
+    ex = (p[P_FS] - p[P_FC]) * math.exp(-x)
+    s0_over_g = p[P_SIGMA0] / (p[P_FC] + ex)
     # d alpha / d speed = (sigma0/g) (1 - speed g'/g), speed g' = -delta x (g - F_c)
-    return s0_over_g * speed, s0_over_g * (1.0 + p[4] * x * ex * s0_over_g / p[7])
+    return s0_over_g * speed, s0_over_g * (1.0 + p[P_DELTA] * x * ex * s0_over_g / p[P_SIGMA0])
 
 
 @njit(cache=True, inline='always')
@@ -279,7 +309,7 @@ def _z_step(z0, v0, v1, h, p, cf):
 def _lugre_force(z, v, p):
     """F = sigma0 z + sigma1 z' + sigma2 v with z' = v - alpha(v) z."""
     alpha = _speed_law(abs(v), p)[0]
-    return p[7] * z + p[8] * (v - alpha * z) + p[5] * v
+    return p[P_SIGMA0] * z + p[P_SIGMA1] * (v - alpha * z) + p[P_KV] * v
 
 
 @njit(cache=True, inline='always')
@@ -315,13 +345,13 @@ def _lugre_moments(z0, v0, v1, h, p, cf, res):
     dz_int = c3 / h + (z0 * d1 + v0 * d2 + g * d3) * da
     dz_mom = (h * c3 - c4) / h + (z0 * (h * d1 - d2) + v0 * (h * d2 - d3)
                                   + g * (h * d3 - d4)) * da
-    s0, s1, s2 = p[7], p[8], p[5]
-    res[0] = z1
-    res[1] = s0 * z_int + s1 * (z1 - z0) + s2 * h * 0.5 * (v0 + v1)
-    res[2] = s0 * z_mom + s1 * (h * z1 - z_int) + s2 * h * h * (v0 + 2.0 * v1) / 6.0
-    res[3] = dz1
-    res[4] = s0 * dz_int + s1 * dz1 + s2 * h * 0.5
-    res[5] = s0 * dz_mom + s1 * (h * dz1 - dz_int) + s2 * h * h / 3.0
+    s0, s1, s2 = p[P_SIGMA0], p[P_SIGMA1], p[P_KV]
+    res[M_Z1] = z1
+    res[M_J0] = s0 * z_int + s1 * (z1 - z0) + s2 * h * 0.5 * (v0 + v1)
+    res[M_J1] = s0 * z_mom + s1 * (h * z1 - z_int) + s2 * h * h * (v0 + 2.0 * v1) / 6.0
+    res[M_DZ1] = dz1
+    res[M_DJ0] = s0 * dz_int + s1 * dz1 + s2 * h * 0.5
+    res[M_DJ1] = s0 * dz_mom + s1 * (h * dz1 - dz_int) + s2 * h * h / 3.0
 
 
 @njit(cache=True, inline='always')
@@ -342,10 +372,10 @@ def _solve_lugre(vpred, k0, k1, v0, z0, f0, h, p, cnt, cf, res):
     lo, hi = -np.inf, np.inf
     v = vpred + (k0 + k1) * f0
     for _ in range(100):
-        cnt[7] += 1
+        cnt[C_EVALUATIONS] += 1
         _lugre_moments(z0, v0, v, h, p, cf, res)
-        fa, fb = _hold_of_moments(res[1], res[2], h)
-        dfa, dfb = _hold_of_moments(res[4], res[5], h)
+        fa, fb = _hold_of_moments(res[M_J0], res[M_J1], h)
+        dfa, dfb = _hold_of_moments(res[M_DJ0], res[M_DJ1], h)
         r = v - vpred - k0 * fa - k1 * fb
         if r > 0.0:
             hi = min(hi, v)
@@ -385,10 +415,10 @@ def _slip_step(phi, gv, gf, y0, u, f0, z0, h, s, p, c, y1, w, cnt, cf, res):
     for i in range(y0.size):
         w[i] = gf[i, 1]
     k1 = _dot(c, w)
-    if p[0] == LUGRE:
+    if p[P_MODEL] == LUGRE:
         v1, ok = _solve_lugre(vpred, k0, k1, _dot(c, y0), z0, f0, h, p, cnt, cf, res)
-        fa, fb = _hold_of_moments(res[1], res[2], h)
-        z1 = res[0]
+        fa, fb = _hold_of_moments(res[M_J0], res[M_J1], h)
+        z1 = res[M_Z1]
         f1 = _lugre_force(z1, v1, p)
     else:
         v1, f1, ok = _solve_ideal(vpred + k0 * f0, k1, s, p)
@@ -413,28 +443,28 @@ def _step_error(phi_h, gv_h, gf_h, y0, y1, um, fa, fb, z0, h, s, p, c, ym, cf, r
     for i in range(y0.size):
         ym[i] += gf_h[i, 0] * fa + gf_h[i, 1] * f_mid
     vm = _dot(c, ym)
-    if p[0] != LUGRE:
+    if p[P_MODEL] != LUGRE:
         dj0 = 0.6667 * h * abs(_slip_law(vm, s, p)[0] - f_mid)
         dj1 = 0.5 * h * dj0
     else:
         # res still holds the full step's moments from the solver's last evaluation
         v0, v1 = _dot(c, y0), _dot(c, y1)
-        j0, j1, z1 = res[1], res[2], res[0]
+        j0, j1, z1 = res[M_J0], res[M_J1], res[M_Z1]
         hm = 0.5 * h
         _lugre_moments(z0, v0, vm, hm, p, cf, res)
-        j0a, j1a, zm = res[1], res[2], res[0]
+        j0a, j1a, zm = res[M_J0], res[M_J1], res[M_Z1]
         _lugre_moments(zm, vm, v1, hm, p, cf, res)
-        dj0 = abs(j0a + res[1] - j0)
-        dj1 = abs(j1a + res[2] + hm * res[1] - j1)
-        dj0 = max(dj0, p[7] * abs(res[0] - z1) * h)
-    return max(dj0 / (m_s * tol[1]), abs(h * dj0 - dj1) / (m_s * tol[0]))
+        dj0 = abs(j0a + res[M_J0] - j0)
+        dj1 = abs(j1a + res[M_J1] + hm * res[M_J0] - j1)
+        dj0 = max(dj0, p[P_SIGMA0] * abs(res[M_Z1] - z1) * h)
+    return max(dj0 / (m_s * tol[TOL_V]), abs(h * dj0 - dj1) / (m_s * tol[TOL_X]))
 
 
 @njit(cache=True, inline='always')
 def _crossed(y0, y1, s, c, p):
     """Tell whether a sliding step ends reversed or (Karnopp) enters the stick band."""
     v1 = _dot(c, y1)
-    if p[0] == KARNOPP and abs(v1) < p[6] and abs(_dot(c, y0)) >= p[6]:
+    if p[P_MODEL] == KARNOPP and abs(v1) < p[P_DV] and abs(_dot(c, y0)) >= p[P_DV]:
         return True
     return s * v1 <= 0.0
 
@@ -490,14 +520,21 @@ def _end_stop(y, mode, force, delta, ixs, ivs, xa_row, c, stops, p):
 
 
 @njit(cache=True)
-def _run(y, st, cnt, pieces, piece_ladder, lad_m, lad_levels, lad_h0, lad_cap,
-         phi_all, gv_all, gf_all, c, xa_row, va_row, ixs, ivs, fy, fv, p, tol,
-         ring_w, ring_lag, phi_c, b_v, stops, out, trace, trace_dt):
-    """Advance the state through all pieces. st = [t, z, F, delta, mode, trace_count, t_last].
+def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, m_s, tol, stops, out, trace,
+         trace_dt):
+    """Advance the state through all pieces; returns the number of trace rows written.
 
-    tol = [atol_x (m), atol_v (m/s), unused, slider mass (kg)]; stops = [lower, upper]
-    slider end stops (m). Returns trace rows.
+    y: the plant state [q, q', x_s, x_s']; st: :data:`STATE_FIELDS`; cnt:
+    :data:`COUNTERS`; pieces: rows of :data:`PIECE_COLUMNS`, piece_ladder[i] the ladder
+    of piece i; ladder: the stacked ladders (see :meth:`Simulator._stacked`); rows: the
+    plant's output rows and ring data (see :meth:`Simulator._kernel_rows`); p: the
+    friction vector (:data:`~inertial_slider_ros.physics.friction.PARAM_FIELDS`); m_s:
+    the slider's mass (kg); tol: :data:`TOLERANCE_FIELDS`; stops: (lower, upper) end
+    stops (m); out: one row of :data:`OUT_COLUMNS` per piece; trace: rows of
+    :data:`TRACE_COLUMNS` about every trace_dt seconds.
     """
+    lad_m, lad_levels, lad_h0, lad_cap, phi_all, gv_all, gf_all = ladder
+    c, xa_row, va_row, fy, fv, ixs, ivs, ring_w, ring_lag, phi_c, b_v = rows
     d = y.size
     y1 = np.empty(d)
     ym = np.empty(d)
@@ -506,15 +543,14 @@ def _run(y, st, cnt, pieces, piece_ladder, lad_m, lad_levels, lad_h0, lad_cap,
     um = np.empty(4)
     cf = np.empty(6)
     res = np.empty(6)
-    t = st[0]
-    z = st[1]
-    force = st[2]
-    delta = st[3]
-    mode = int(st[4])
-    n_trace = int(st[5])
-    t_last = st[6]
-    f_s = p[2]
-    m_s = tol[3]
+    t = st[S_T]
+    z = st[S_Z]
+    force = st[S_F]
+    delta = st[S_DELTA]
+    mode = int(st[S_MODE])
+    n_trace = int(st[S_TRACE_COUNT])
+    t_last = st[S_T_LAST]
+    f_s = p[P_FS]
     hold_end = force
     for ip in range(pieces.shape[0]):
         pc = pieces[ip]
@@ -540,7 +576,7 @@ def _run(y, st, cnt, pieces, piece_ladder, lad_m, lad_levels, lad_h0, lad_cap,
                     if mode == MODE_SMOOTH:
                         # in pre-sliding a vibration far below the bristle deflection
                         # stays linear; only one that can reverse gross sliding matters
-                        risky = risky and ring_x > 0.05 * p[1] / p[7]
+                        risky = risky and ring_x > 0.05 * p[P_FC] / p[P_SIGMA0]
                 if risky:
                     level = cap
             span = np.int64(1) << (finest - level)
@@ -559,7 +595,7 @@ def _run(y, st, cnt, pieces, piece_ladder, lad_m, lad_levels, lad_h0, lad_cap,
                 fa = _dot(fy, y1) + fv * v1
                 if abs(fa) > f_s and level < finest:
                     level += 1
-                    cnt[1] += 1
+                    cnt[C_REJECTED] += 1
                     continue
                 for i in range(d):
                     y[i] = y1[i]
@@ -568,7 +604,7 @@ def _run(y, st, cnt, pieces, piece_ladder, lad_m, lad_levels, lad_h0, lad_cap,
                 y[ivs] = _dot(va_row, y)
                 force = fa
                 if abs(fa) > f_s:
-                    cnt[3] += 1
+                    cnt[C_BREAKAWAY] += 1
                     mode = 1 if fa > 0.0 else -1
                     force = _slip_law(0.0, float(mode), p)[0]
             else:
@@ -580,7 +616,7 @@ def _run(y, st, cnt, pieces, piece_ladder, lad_m, lad_levels, lad_h0, lad_cap,
                 if level < finest:
                     if mode != MODE_SMOOTH and _crossed(y, y1, sdir, c, p):
                         level += 1
-                        cnt[1] += 1
+                        cnt[C_REJECTED] += 1
                         continue
                     hm = 0.5 * h
                     vm, dvm = _voltage(pc, s0 + hm)
@@ -593,23 +629,23 @@ def _run(y, st, cnt, pieces, piece_ladder, lad_m, lad_levels, lad_h0, lad_cap,
                                       p, c, ym, cf, res, m_s, tol)
                     if err > 1.0:
                         level += 1
-                        cnt[1] += 1
+                        cnt[C_REJECTED] += 1
                         continue
                 else:
-                    cnt[2] += 1
+                    cnt[C_FLOOR] += 1
                 if not ok:
-                    cnt[6] += 1
+                    cnt[C_SOLVER] += 1
                 event = mode != MODE_SMOOTH and _crossed(y, y1, sdir, c, p)
                 for i in range(d):
                     y[i] = y1[i]
                 force, z, hold_end = f1, z1, fb
-                if p[0] == KARNOPP and abs(_dot(c, y)) < p[6]:
+                if p[P_MODEL] == KARNOPP and abs(_dot(c, y)) < p[P_DV]:
                     event = True      # inside the band: stick as soon as the contact can
                 if event:
                     fa = _dot(fy, y) + fv * v1
                     if abs(fa) <= f_s:
                         mode = MODE_STICK
-                        cnt[4] += 1
+                        cnt[C_STICK] += 1
                         y[ivs] = _dot(va_row, y)
                         delta = y[ixs] - _dot(xa_row, y)
                         force = fa
@@ -617,44 +653,44 @@ def _run(y, st, cnt, pieces, piece_ladder, lad_m, lad_levels, lad_h0, lad_cap,
                         # the contact cannot stick: it slides the way F_a pulls
                         new = 1 if fa > 0.0 else -1
                         if new != mode:
-                            cnt[5] += 1
+                            cnt[C_REVERSAL] += 1
                         mode = new
                         force = _slip_law(_dot(c, y), float(mode), p)[0]
             if y[ixs] < stops[0] or y[ixs] > stops[1]:
                 mode, force, delta = _end_stop(y, mode, force, delta, ixs, ivs, xa_row, c,
                                                stops, p)
-                cnt[8] += 1
+                cnt[C_END_STOP] += 1
             pos += span
-            cnt[0] += 1
+            cnt[C_ACCEPTED] += 1
             if err < 0.1 and level > 0 and pos % (span << 1) == 0:
                 level -= 1
             if trace.shape[0] > 0 and n_trace < trace.shape[0]:
                 tn = t + pos * h_unit
                 if tn - t_last >= trace_dt:
-                    trace[n_trace, 0] = tn
-                    trace[n_trace, 1] = y[ixs]
-                    trace[n_trace, 2] = _dot(xa_row, y)
-                    trace[n_trace, 3] = v1
-                    trace[n_trace, 4] = force
-                    trace[n_trace, 5] = _dot(c, y)
+                    trace[n_trace, TR_T] = tn
+                    trace[n_trace, TR_XS] = y[ixs]
+                    trace[n_trace, TR_XA] = _dot(xa_row, y)
+                    trace[n_trace, TR_V] = v1
+                    trace[n_trace, TR_F] = force
+                    trace[n_trace, TR_VREL] = _dot(c, y)
                     n_trace += 1
                     t_last = tn
-        t += pc[0]
-        out[ip, 0] = t
-        out[ip, 1] = y[ixs]
-        out[ip, 2] = y[ivs]
-        out[ip, 3] = _dot(xa_row, y)
-        out[ip, 4] = _dot(va_row, y)
-        out[ip, 5] = force
-        out[ip, 6] = mode
-        out[ip, 7] = _voltage(pc, pc[0])[0]
-    st[0] = t
-    st[1] = z
-    st[2] = force
-    st[3] = delta
-    st[4] = mode
-    st[5] = n_trace
-    st[6] = t_last
+        t += pc[PC_DURATION]
+        out[ip, O_T] = t
+        out[ip, O_XS] = y[ixs]
+        out[ip, O_VS] = y[ivs]
+        out[ip, O_XA] = _dot(xa_row, y)
+        out[ip, O_VA] = _dot(va_row, y)
+        out[ip, O_F] = force
+        out[ip, O_MODE] = mode
+        out[ip, O_V] = _voltage(pc, pc[PC_DURATION])[0]
+    st[S_T] = t
+    st[S_Z] = z
+    st[S_F] = force
+    st[S_DELTA] = delta
+    st[S_MODE] = mode
+    st[S_TRACE_COUNT] = n_trace
+    st[S_T_LAST] = t_last
     return n_trace
 
 
@@ -698,12 +734,16 @@ class Simulator:
         # (benchmarks/accuracy.py: about 0.05 % on the paper's step), and its position
         # 1e-12 m: at rest a looser bound (1e-10 m was tried) lets LuGre's bristles creep
         # numerically by ~2 nm/s, which closed-loop positioning at the nanometre sees.
-        self._tol = np.array([1e-12 * tolerance, 1e-5 * tolerance, 0.0, plant.slider_mass])
+        tol = {"x": 1e-12 * tolerance, "v": 1e-5 * tolerance}
+        self._tol = np.array([tol[name] for name in TOLERANCE_FIELDS])
         # free vibration of the lightly damped modes limits the step while sliding
         oscillatory = plant.zeta < 0.5
         self._ring_w = np.where(oscillatory, plant.omega, 0.0)
         self._ring_step = (2.0 * np.pi / plant.omega[oscillatory].max() / RING_STEPS
                            if oscillatory.any() else max_step)
+        self._kernel_rows = (vrel, x_a, v_a, self._fy, float(self._fv), self._ixs, self._ivs,
+                             self._ring_w, 2.0 * plant.zeta / plant.omega, plant.contact_gain,
+                             plant.voltage_gain)
         self._ladders = {}
         self._ladder_keys = []
         self._stack = None
@@ -747,22 +787,32 @@ class Simulator:
     def reset(self):
         """Back to rest at zero: everything zero, stuck (ideal laws) or unloaded bristles."""
         self.y = np.zeros(self.plant.state_size())
-        smooth = self.params[0] == LUGRE
-        self.state = np.array([0.0, 0.0, 0.0, 0.0,
-                               MODE_SMOOTH if smooth else MODE_STICK, 0.0, -np.inf])
+        smooth = self.params[P_MODEL] == LUGRE
+        start = {"t": 0.0, "z": 0.0, "F": 0.0, "delta": 0.0,
+                 "mode": MODE_SMOOTH if smooth else MODE_STICK, "trace_count": 0.0,
+                 "t_last": -np.inf}
+        self.state = np.array([start[name] for name in STATE_FIELDS])
         self.counters[:] = 0
+
+    def counter(self, name) -> int:
+        """One of the kernel's :data:`COUNTERS` since the last reset."""
+        return int(self.counters[COUNTERS.index(name)])
+
+    def counts(self) -> dict:
+        """All counters by name."""
+        return dict(zip(COUNTERS, (int(c) for c in self.counters)))
 
     @property
     def time(self) -> float:
         """Plant time (s)."""
-        return float(self.state[0])
+        return float(self.state[S_T])
 
     @property
     def stuck(self) -> bool:
         """Whether the contact sticks now (for LuGre: |v| below the stick velocity)."""
-        if self.state[4] == MODE_SMOOTH:
+        if self.state[S_MODE] == MODE_SMOOTH:
             return abs(float(self._rows[0] @ self.y)) < self.friction.stick_velocity
-        return self.state[4] == MODE_STICK
+        return self.state[S_MODE] == MODE_STICK
 
     @property
     def at_end_stop(self) -> int:
@@ -775,7 +825,7 @@ class Simulator:
         vrel, x_a, v_a = self._rows
         return {"t": self.time, "x_s": float(self.y[self._ixs]),
                 "v_s": float(self.y[self._ivs]), "x_a": float(x_a @ self.y),
-                "v_a": float(v_a @ self.y), "F": float(self.state[2]), "stuck": self.stuck,
+                "v_a": float(v_a @ self.y), "F": float(self.state[S_F]), "stuck": self.stuck,
                 "end_stop": self.at_end_stop}
 
     def prepare(self, pieces):
@@ -794,14 +844,10 @@ class Simulator:
         durations, inverse = np.unique(pieces[:, 0], return_inverse=True)
         lookup = np.array([self._ladder_index(dur) for dur in durations], dtype=np.int64)
         idx = lookup[inverse.ravel()]
-        lad_m, lad_levels, lad_h0, lad_cap, phi, gv, gf = self._stacked()
         out = np.zeros((pieces.shape[0], len(OUT_COLUMNS)))
         trace = np.zeros((int(trace_capacity), len(TRACE_COLUMNS)))
-        self.state[5] = 0.0
-        vrel, x_a, v_a = self._rows
-        n = _run(self.y, self.state, self.counters, pieces, idx, lad_m, lad_levels, lad_h0,
-                 lad_cap, phi, gv, gf, vrel, x_a, v_a, self._ixs, self._ivs, self._fy,
-                 self._fv, self.params, self._tol, self._ring_w,
-                 2.0 * self.plant.zeta / self.plant.omega, self.plant.contact_gain,
-                 self.plant.voltage_gain, self.end_stops, out, trace, float(trace_dt))
+        self.state[S_TRACE_COUNT] = 0.0
+        n = _run(self.y, self.state, self.counters, pieces, idx, self._stacked(),
+                 self._kernel_rows, self.params, float(self.plant.slider_mass), self._tol,
+                 self.end_stops, out, trace, float(trace_dt))
         return out, trace[:n]

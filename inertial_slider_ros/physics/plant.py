@@ -1,4 +1,4 @@
-"""The two-body plant: actuator modes plus the slider (MODEL.md sections 3 and 4).
+"""The two-body plant: actuator modes plus the slider (docs/model.md sections 3 and 4).
 
 Every plant is held in modal form (section 4)::
 
@@ -66,7 +66,7 @@ class ModalPlant:
 
     @classmethod
     def from_modes(cls, modes, residual, slider_mass, preload=0.0, provenance=None):
-        """Plant from plant-file records (INTERFACES.md), folding in the static residual.
+        """Plant from plant-file records (docs/interfaces.md), folding in the static residual.
 
         A residual flexibility ``r_F`` (m/N) and feed-through ``r_V`` (m/V) are represented
         by one extra stiff, critically damped pseudo-mode placed a decade above the highest
@@ -102,7 +102,7 @@ class ModalPlant:
 
     @property
     def normal_force(self) -> float:
-        """Normal force at the contact N = m_s g + preload (MODEL.md section 3)."""
+        """Normal force at the contact N = m_s g + preload (docs/model.md section 3)."""
         return self.slider_mass * GRAVITY + self.preload
 
     @property
@@ -167,3 +167,16 @@ class ModalPlant:
         a, b_v, b_f = self.slip_system()
         f_y, f_v = self.stick_force_rows()
         return a + np.outer(b_f, f_y), b_v + b_f * f_v
+
+
+def example_two_mode_plant(slider_mass=6.54e-5):
+    """A two-mode modal plant with the paper plate's static gain (584 pm/V).
+
+    The FEM-reduced form in miniature, for tests and benchmarks: modes at 350 kHz and
+    1.1 MHz sharing the DC gain 85 % / 15 %, damping ratios 0.02 and 0.03.
+    """
+    omega = 2 * np.pi * np.array([3.5e5, 1.1e6])
+    phi = np.array([95.0, 40.0])
+    gain = 5.84e-10 * np.array([0.85, 0.15])
+    b = gain * omega ** 2 / phi
+    return ModalPlant(omega, np.array([0.02, 0.03]), phi, b, slider_mass)

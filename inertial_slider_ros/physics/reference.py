@@ -13,10 +13,10 @@ piecewise over rise, drop and delay (the drive's derivative jumps there):
 This is slow by design (it is the baseline the benchmarks compare against).
 """
 
+from types import SimpleNamespace
+
 import numpy as np
 from scipy.integrate import solve_ivp
-
-from .friction import MODEL_ID
 
 
 def _piece_voltage(row, s):
@@ -30,8 +30,14 @@ class Reference:
     def __init__(self, plant, friction, rtol=1e-9, method=None):
         """``rtol`` as passed to solve_ivp; ``method`` defaults to Radau (LuGre) / DOP853."""
         self.plant, self.friction, self.rtol = plant, friction, rtol
-        self.params = friction.params(plant.normal_force)
-        self.lugre = self.params[0] == MODEL_ID["lugre"]
+        # the coefficients straight from the Friction record (not the kernel's vector)
+        f_c, f_s = friction.forces(plant.normal_force)
+        self.law = SimpleNamespace(
+            model=friction.model, f_c=f_c, f_s=f_s, v_s=friction.stribeck_velocity,
+            delta=2.0 if friction.model == "exponential" else friction.stribeck_exponent,
+            k_v=friction.viscous, dv=friction.stick_velocity, sigma0=friction.sigma0,
+            sigma1=friction.sigma1)
+        self.lugre = friction.model == "lugre"
         self.method = method or ("Radau" if self.lugre else "DOP853")
         self.a_slip, self.bv, self.bf = plant.slip_system()
         self.a_stick, self.bv_stick = plant.stick_system()
@@ -55,8 +61,8 @@ class Reference:
 
     # -- LuGre --------------------------------------------------------------------------
     def _lugre_jac(self):
-        p, a, bf, c = self.params, self.a_slip, self.bf, self.c
-        f_c, f_s, v_s, delta, k_v, s0, s1 = p[1], p[2], p[3], p[4], p[5], p[7], p[8]
+        p, a, bf, c = self.law, self.a_slip, self.bf, self.c
+        f_c, f_s, v_s, delta, k_v, s0, s1 = p.f_c, p.f_s, p.v_s, p.delta, p.k_v, p.sigma0, p.sigma1
         d = a.shape[0]
 
         def jac(s, x):
@@ -82,8 +88,8 @@ class Reference:
         return jac
 
     def _lugre_rhs(self, row):
-        p, a, bv, bf, c = self.params, self.a_slip, self.bv, self.bf, self.c
-        f_c, f_s, v_s, delta, k_v, s0, s1 = p[1], p[2], p[3], p[4], p[5], p[7], p[8]
+        p, a, bv, bf, c = self.law, self.a_slip, self.bv, self.bf, self.c
+        f_c, f_s, v_s, delta, k_v, s0, s1 = p.f_c, p.f_s, p.v_s, p.delta, p.k_v, p.sigma0, p.sigma1
         d = a.shape[0]
 
         def rhs(s, x):
@@ -100,20 +106,19 @@ class Reference:
 
     # -- ideal-stick hybrid -------------------------------------------------------------
     def _slip_force(self, v, direction):
-        p = self.params
-        f_c, f_s = p[1], p[2]
-        if p[0] in (MODEL_ID["coulomb"], MODEL_ID["karnopp"]):
-            level = f_c
+        p = self.law
+        if p.model in ("coulomb", "karnopp"):
+            level = p.f_c
         else:
-            level = f_c + (f_s - f_c) * np.exp(-(abs(v) / p[3]) ** p[4])
-        return direction * level + p[5] * v
+            level = p.f_c + (p.f_s - p.f_c) * np.exp(-(abs(v) / p.v_s) ** p.delta)
+        return direction * level + p.k_v * v
 
     def _run_hybrid_piece(self, row, y, mode):
         duration = row[0]
         s = 0.0
-        p = self.params
-        f_s = p[2]
-        karnopp = p[0] == MODEL_ID["karnopp"]
+        p = self.law
+        f_s = p.f_s
+        karnopp = p.model == "karnopp"
         while s < duration:
             if mode == 0:
                 def rhs(t, x):
@@ -149,7 +154,7 @@ class Reference:
                     if t < armed:
                         return 1.0 if karnopp else direction
                     if karnopp:
-                        return direction * v - p[6]
+                        return direction * v - p.dv
                     return v
                 stop.terminal = True
                 stop.direction = -1 if (karnopp or direction > 0) else 1

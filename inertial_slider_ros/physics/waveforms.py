@@ -1,4 +1,4 @@
-"""Drive waveforms of the paper's eq. 7 (MODEL.md section 2).
+"""Drive waveforms of the paper's eq. 7 (docs/model.md section 2).
 
 One period is rise (``rise_time``), drop (``drop_time``) and delay (``delay_time``).
 With the phase ``u = tau / rise_time`` inside the rise:
@@ -18,11 +18,23 @@ so that the rise is integrated without interpolation error. A sampled stream (th
 topic) is the same format with one linear piece per sample interval.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 SHAPES = ("linear", "quadratic", "cubic", "exponential")
+
+#: The source paper's drive (eq. 7 and its defaults): the one place these numbers live.
+#: Waveform's defaults, the vendor-style mapping and the nodes' defaults all come from it.
+PAPER_DRIVE = {"shape": "exponential", "amplitude": 300.0, "rise_time": 12.0e-3,
+               "drop_time": 4.0e-6, "delay_time": 3.0e-3}
+#: Its step frequency, 1 / (t_r + t_d + t_D) = 66.65 Hz.
+PAPER_STEP_FREQUENCY = 1.0 / (PAPER_DRIVE["rise_time"] + PAPER_DRIVE["drop_time"]
+                              + PAPER_DRIVE["delay_time"])
+#: Its split of the period less the drop between rise and delay (12 ms : 3 ms = 4 : 1).
+PAPER_RISE_FRACTION = PAPER_DRIVE["rise_time"] / (PAPER_DRIVE["rise_time"]
+                                                  + PAPER_DRIVE["delay_time"])
 
 # Paper eq. 7: exponential rise (V0 / 2**15) * (exp(10.39 u) - 1).
 EXP_RATE = 10.39
@@ -36,11 +48,11 @@ PIECE_COLUMNS = ("duration", "c0", "c1", "c2", "c3", "ce", "mu")
 class Waveform:
     """One periodic stick-slip drive (SI units: volts, seconds)."""
 
-    shape: str = "exponential"
-    amplitude: float = 300.0
-    rise_time: float = 12.0e-3
-    drop_time: float = 4.0e-6
-    delay_time: float = 3.0e-3
+    shape: str = PAPER_DRIVE["shape"]
+    amplitude: float = PAPER_DRIVE["amplitude"]
+    rise_time: float = PAPER_DRIVE["rise_time"]
+    drop_time: float = PAPER_DRIVE["drop_time"]
+    delay_time: float = PAPER_DRIVE["delay_time"]
     direction: int = 1
 
     def __post_init__(self):
@@ -121,16 +133,84 @@ class Waveform:
         return np.where(t < 0.0, 0.0, v)
 
 
-def piecewise_linear(samples, sample_period: float, start_value: float) -> np.ndarray:
-    """Piece rows interpolating a sampled stream linearly.
+def vendor_waveform(step_frequency, amplitude, shape=PAPER_DRIVE["shape"],
+                    drop_time=PAPER_DRIVE["drop_time"], direction=1,
+                    rise_fraction=PAPER_RISE_FRACTION):
+    """The stick-slip drive for a step frequency (Hz) and amplitude (V), vendor style.
 
-    The first piece goes from ``start_value`` (the value held before the chunk) to
-    ``samples[0]``, so consecutive chunks join without a gap.
+    Stick-slip drivers are set by step frequency and amplitude; the paper's drive is set
+    by rise, drop and delay times. The period 1/f less the drop is split between rise and
+    delay as in the paper (4 : 1), so ``vendor_waveform(PAPER_STEP_FREQUENCY, 300)`` is
+    the paper's drive (12 ms rise, 4 us drop, 3 ms delay).
     """
-    samples = np.asarray(samples, dtype=float)
-    previous = np.concatenate(([start_value], samples[:-1]))
-    rows = np.zeros((samples.size, 7))
-    rows[:, 0] = sample_period
-    rows[:, 1] = previous
-    rows[:, 2] = (samples - previous) / sample_period
-    return rows
+    if not (math.isfinite(step_frequency) and step_frequency > 0):
+        raise ValueError(f"step_frequency: {step_frequency!r} must be a finite number > 0 Hz")
+    if not 0.0 < rise_fraction <= 1.0:
+        raise ValueError(f"rise_fraction: {rise_fraction!r} must be in (0, 1]")
+    rest = 1.0 / step_frequency - drop_time
+    if rest <= 0.0:
+        raise ValueError(f"step_frequency: {step_frequency:g} Hz leaves no time for the rise "
+                         f"(its period is shorter than the {drop_time:g} s drop)")
+    return Waveform(shape=shape, amplitude=amplitude, rise_time=rise_fraction * rest,
+                    drop_time=drop_time, delay_time=(1.0 - rise_fraction) * rest,
+                    direction=direction)
+
+
+def period_samples(waveform, sample_rate):
+    """One period of the drive sampled for a stream at ``sample_rate`` (Hz).
+
+    Sample k is the voltage at (k+1)/sample_rate after the period's start, so that a
+    receiver interpolating linearly from the previous sample plays the waveform exactly
+    (at 250 kHz the paper's 4 us drop is one sample interval).
+    """
+    n = int(round(waveform.period * sample_rate))
+    return waveform.voltage(np.arange(1, n + 1) / sample_rate)
+
+
+class PeriodStream:
+    """Samples of a periodic drive, one period at a time, taken in chunks of any size.
+
+    Continuous (a new period whenever one ends, built with the waveform current at its
+    start) or counted (``add_periods``: so many periods in one direction, then nothing).
+    """
+
+    def __init__(self, sample_rate):
+        """Start idle with no period queued."""
+        self.sample_rate = float(sample_rate)
+        self.pending = np.empty(0)  # samples of the current period not yet taken
+        self.periods_left = 0       # counted mode: periods still to generate
+        self.direction = 1
+
+    def add_periods(self, n):
+        """Queue |n| periods in the direction of n's sign (counted mode)."""
+        self.direction = 1 if n > 0 else -1
+        self.periods_left += abs(int(n))
+
+    @property
+    def idle(self) -> bool:
+        """True when a counted stream has nothing more to give."""
+        return self.periods_left == 0 and self.pending.size == 0
+
+    def take(self, n, waveform_for, continuous):
+        """Up to n samples; ``waveform_for(direction)`` builds each new period's drive.
+
+        ``direction`` is None in continuous mode (the waveform as configured) and the
+        counted periods' direction (+1 / -1) otherwise.
+        """
+        out = []
+        have = 0
+        while have < n:
+            if self.pending.size == 0:
+                if continuous:
+                    wf = waveform_for(None)
+                elif self.periods_left > 0:
+                    wf = waveform_for(self.direction)
+                    self.periods_left -= 1
+                else:
+                    break
+                self.pending = period_samples(wf, self.sample_rate)
+            k = min(n - have, self.pending.size)
+            out.append(self.pending[:k])
+            have += k
+            self.pending = self.pending[k:]
+        return np.concatenate(out) if out else np.empty(0)

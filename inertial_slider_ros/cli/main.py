@@ -1,7 +1,8 @@
 """Command line: ``inertial-slider simulate | compare | sweep | fem | move | ...``.
 
 Offline runs of the physics core (no ROS needed); the closed-loop commands (move,
-target-sweep, record, plot) are in :mod:`inertial_slider_ros.cli_control`. ``--help`` on
+target-sweep, record, plot) are in :mod:`inertial_slider_ros.cli.control`, the plots
+in :mod:`inertial_slider_ros.cli.plots`. ``--help`` on
 every command; bad input exits with status 2 and one line that names the key or option
 and the allowed range.
 """
@@ -13,11 +14,12 @@ import sys
 
 import numpy as np
 
-from .cli_control import add_commands, protect_negative_numbers
-from .physics.config import ConfigError, load_config
-from .physics.friction import MODELS
-from .physics.run import run_many, simulate
-from .physics.waveforms import SHAPES
+from ..physics.config import ConfigError, load_config
+from ..physics.friction import MODELS
+from ..physics.run import run_many, simulate
+from ..physics.waveforms import SHAPES
+from .control import add_commands, protect_negative_numbers
+from .plots import plot_parameter_sweep, plot_steps, plot_trace
 
 #: Sweep parameters: (config change, label, unit scale for plots, default range).
 SWEEPS = {
@@ -72,23 +74,6 @@ def _load(args):
     return config
 
 
-def _plot_steps(path, labels, steps_nm, title):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    bars = ax.bar(labels, steps_nm, color="#4878a8")
-    for bar, value in zip(bars, steps_nm):
-        ax.annotate(f"{value:.2f}", (bar.get_x() + bar.get_width() / 2, value),
-                    ha="center", va="bottom", fontsize=9)
-    ax.set_ylabel("step per period (nm)")
-    ax.set_ylim(min(steps_nm) * 0.95, max(steps_nm) * 1.03)
-    ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
 def cmd_simulate(args):
     """Run one drive and print its steps."""
     config = _load(args)
@@ -104,28 +89,8 @@ def cmd_simulate(args):
               f"{result.final_position_m * 1e9:.2f} nm, {result.sim_time_s:.4f} s simulated in "
               f"{result.wall_time_s:.3f} s (real-time factor {result.real_time_factor:.1f})")
     if args.plot:
-        _plot_trace(args.plot, result, config)
+        plot_trace(args.plot, result, config)
     return 0
-
-
-def _plot_trace(path, result, config):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    tr = result.trace
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7.5, 5.5), sharex=True)
-    ax1.plot(tr[:, 0] * 1e3, tr[:, 1] * 1e9, label="slider x_s")
-    ax1.plot(tr[:, 0] * 1e3, tr[:, 2] * 1e9, label="plate x_a", lw=0.8)
-    ax1.set_ylabel("position (nm)")
-    ax1.legend(loc="upper left")
-    ax2.plot(tr[:, 0] * 1e3, tr[:, 3], color="k", lw=0.8)
-    ax2.set_ylabel("voltage (V)")
-    ax2.set_xlabel("time (ms)")
-    ax1.set_title(f"{config.waveform.shape} drive, {config.friction.model} friction: mean step "
-                  f"{result.mean_step_m * 1e9:.2f} nm", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def compare_shapes(config, cycles, workers=None, progress=True):
@@ -156,8 +121,8 @@ def cmd_compare(args):
         verdict = "holds" if order == paper_order else "does not hold"
         print(f"paper's order exponential > cubic > quadratic > linear: {verdict}")
     if args.plot:
-        _plot_steps(args.plot, list(SHAPES), [steps[s] * 1e9 for s in SHAPES],
-                    f"step per waveform ({config.friction.model} friction)")
+        plot_steps(args.plot, list(SHAPES), [steps[s] * 1e9 for s in SHAPES],
+                   f"step per waveform ({config.friction.model} friction)")
     return 0
 
 
@@ -203,31 +168,16 @@ def cmd_sweep(args):
         for v, s in zip(values, steps):
             print(f"{v * scale:22.6g} {s * 1e9:12.4f}")
     if args.plot:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        fig, ax = plt.subplots(figsize=(6.4, 4.0))
-        ax.plot(np.array(values) * scale, np.array(steps) * 1e9, "o-")
-        ax.set_xscale("log")
-        if args.param == "amplitude":
-            # steps span four decades and turn slightly negative below the threshold
-            ax.set_yscale("symlog", linthresh=0.1)
-        ax.axhline(0.0, color="0.6", lw=0.8)
-        ax.set_xlabel(f"{label} ({unit})")
-        ax.set_ylabel("step per period (nm)")
-        ax.set_title(f"{config.waveform.shape} drive, {config.friction.model} friction",
-                     fontsize=10)
-        ax.grid(alpha=0.3)
-        fig.tight_layout()
-        fig.savefig(args.plot, dpi=120)
-        plt.close(fig)
+        plot_parameter_sweep(args.plot, values, steps, label, unit, scale,
+                             f"{config.waveform.shape} drive, {config.friction.model} friction",
+                             symlog=args.param == "amplitude")
     return 0
 
 
 def cmd_fem(args):
     """Build, validate and reduce the FEM models; write the plant file."""
     try:
-        from .fem.pipeline import main as fem_main
+        from ..fem.pipeline import main as fem_main
     except ImportError as exc:
         raise CliError(f"the FEM pipeline is not available: {exc}") from None
     return fem_main(args)

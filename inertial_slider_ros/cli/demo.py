@@ -15,35 +15,13 @@ import sys
 
 import numpy as np
 
-from .physics.config import default_config_path, load_config
-from .physics.run import Progress, simulate
+from ..physics.config import default_config_path, load_config
+from ..physics.run import Progress, simulate
+from .plots import plot_demo
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-
-def plot(path, data, title):
-    """Slider and plate position against time: the whole run and a zoom on two periods."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    t = data[:, 0] - data[0, 0]
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6))
-    ax1.plot(t, data[:, 1] * 1e6, label="slider (slider/joint_states)")
-    ax1.plot(t, data[:, 2] * 1e6, label="plate", lw=0.7)
-    ax1.set_ylabel("position (um)")
-    ax1.set_xlabel("plant time (s)")
-    ax1.legend(loc="upper left")
-    ax1.set_title(title, fontsize=10)
-    zoom = (t > t[-1] - 0.032)
-    ax2.plot(t[zoom] * 1e3, (data[zoom, 1] - data[zoom, 1][0]) * 1e9, ".-", ms=2,
-             label="slider")
-    ax2.plot(t[zoom] * 1e3, data[zoom, 2] * 1e9, ".-", ms=2, lw=0.7, label="plate")
-    ax2.set_xlabel("plant time (ms)")
-    ax2.set_ylabel("position (nm)")
-    ax2.legend(loc="upper left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+#: Where the demo writes its plots, recordings and node logs (``make demo``: the
+#: checkout's out/).
+OUT = os.path.join(os.getcwd(), "out")
 
 
 def main(argv=None):
@@ -52,11 +30,11 @@ def main(argv=None):
     parser.add_argument("--seconds", type=float, default=8.0, help="recording length")
     parser.add_argument("--warmup", type=float, default=1.5,
                         help="plant seconds left out at the start (stream settling)")
-    parser.add_argument("--plot", default=os.path.join(ROOT, "out", "demo.png"))
+    parser.add_argument("--plot", default=os.path.join(OUT, "demo.png"))
     parser.add_argument("--skip-closed-loop", action="store_true",
                         help="only the open-loop part")
     args = parser.parse_args(argv)
-    from .experiment import run_topic_experiment
+    from ..harness.experiments import run_topic_experiment
 
     config_path = default_config_path()
     config = load_config(config_path)
@@ -72,7 +50,7 @@ def main(argv=None):
             bar.update(now - state["done"])
             state["done"] = now
 
-    log_dir = os.path.join(ROOT, "out")
+    log_dir = OUT
     os.makedirs(log_dir, exist_ok=True)
     recording, stopped = run_topic_experiment(args.seconds + args.warmup, domain,
                                               log_dir=log_dir, progress=progress)
@@ -100,8 +78,8 @@ def main(argv=None):
     names = ("slider_sim", "waveform_generator")
     for name, (code, secs) in zip(names, stopped):
         print(f"{name + ' stop (SIGINT)':28s} {'exit %d in %.2f s' % (code, secs):>14s}")
-    plot(args.plot, data, f"{config.waveform.shape} drive over DDS: mean step "
-         f"{topic_mean * 1e9:.2f} nm ({rel * 100:+.3f} % vs offline)")
+    plot_demo(args.plot, data, f"{config.waveform.shape} drive over DDS: mean step "
+              f"{topic_mean * 1e9:.2f} nm ({rel * 100:+.3f} % vs offline)")
     print(f"plot: {args.plot}")
     ok = abs(rel) < 0.01
     if not args.skip_closed_loop:
@@ -111,9 +89,11 @@ def main(argv=None):
 
 def closed_loop(config, domain, log_dir):
     """+10 um then -3.217 um through slider_sim and position_controller, and offline."""
-    from .control import ControllerSettings, run_closed_loop
-    from .experiment import run_closed_loop_over_topics
-    from .recording import plot_recording, write_recording
+    from ..control.closed_loop import run_closed_loop
+    from ..control.controller import ControllerSettings
+    from ..control.recording import write_recording
+    from ..harness.experiments import run_closed_loop_over_topics
+    from .plots import plot_recording
     targets = (10e-6, -3.217e-6)
     print(f"\ndemo: closed loop, slider_sim + position_controller on ROS_DOMAIN_ID={domain}: "
           "+10 um, then -3.217 um")

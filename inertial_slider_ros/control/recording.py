@@ -3,19 +3,21 @@
 A recording is a table with the columns of :data:`COLUMNS` (SI units) plus a few lines of
 metadata. Written as CSV (``#`` header lines say what each column is, then a header
 row; readable by numpy, pandas, spreadsheets) or NPZ (one array per column and a JSON
-``meta`` entry). :func:`plot_recording` draws position and target, error, voltage and
-controller state against time. No ROS in here.
+``meta`` entry); :func:`~inertial_slider_ros.cli.plots.plot_recording` draws one.
+:func:`steps_from_positions` reads the steps out of recorded slider and plate positions.
+No ROS in here.
 """
 
 import json
-import math
 import os
 
 import numpy as np
 
-from .control import RECORD_COLUMNS, STATES
+from .controller import STATES
 
-COLUMNS = RECORD_COLUMNS
+#: Columns of a closed-loop recording (offline and over topics).
+COLUMNS = ("t_s", "slider_position_m", "piezo_position_m", "voltage_V", "target_m",
+           "controller_state")
 #: What each column is (written into the file's header).
 COLUMN_HELP = {
     "t_s": "plant time (s; over ROS: joint-state stamp - origin_stamp_s)",
@@ -81,60 +83,32 @@ def read_recording(path):
     return {c: data[:, i] for i, c in enumerate(COLUMNS)}, meta
 
 
-def plot_recording(path, output, title=None):
-    """Plot a recording file (see :func:`plot_rows`)."""
-    cols, meta = read_recording(path)
-    return plot_rows(np.column_stack([cols[c] for c in COLUMNS]), output, meta,
-                     title or meta.get("title") or os.path.basename(path))
+def drop_indices(x_a, fraction=0.2):
+    """Indices i where the plate falls back between samples i and i+1 (the drive's drops).
+
+    A drop is a fall of more than ``fraction`` of the plate's stroke in one sample (the sample
+    before a drop may be up to one sample interval early, down the steep end of the rise).
+    """
+    x_a = np.asarray(x_a, dtype=float)
+    if x_a.size < 3:
+        return np.empty(0, dtype=int)
+    stroke = np.max(np.abs(x_a - np.median(x_a))) or 1.0
+    fall = x_a[:-1] - x_a[1:]
+    forward = np.flatnonzero(fall > fraction * stroke)
+    backward = np.flatnonzero(-fall > fraction * stroke)
+    idx = forward if forward.size >= backward.size else backward
+    # the ringing just after a drop can fall once more: keep the first of a cluster
+    keep = np.concatenate(([True], np.diff(idx) > 3)) if idx.size else idx.astype(bool)
+    return idx[keep]
 
 
-def plot_rows(rows, output, meta=None, title=""):
-    """Position and target, error, voltage and state against time, one PNG."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    meta = meta or {}
-    cols = {c: np.asarray(rows, dtype=float)[:, i] for i, c in enumerate(COLUMNS)}
-    t = cols["t_s"]
-    x, target, volts = cols["slider_position_m"], cols["target_m"], cols["voltage_V"]
-    fig, axes = plt.subplots(3, 1, figsize=(7.0, 7.5), sharex=True,
-                             gridspec_kw={"height_ratios": [3, 2, 2]})
-    ax = axes[0]
-    ax.plot(t, x * 1e6, color="#1f5f9f", lw=1.0, label="slider position")
-    ax.plot(t, target * 1e6, color="#c0392b", lw=1.0, ls="--", label="target")
-    ax.set_ylabel("position (um)")
-    ax.legend(loc="best", fontsize=8)
-    ax.grid(alpha=0.3)
-    ax = axes[1]
-    err = (target - x) * 1e9
-    ok = np.isfinite(err)
-    ax.plot(t[ok], err[ok], color="#444444", lw=0.8)
-    ax.set_yscale("symlog", linthresh=1.0)
-    ax.set_ylabel("target - position (nm)")
-    ax.grid(alpha=0.3)
-    tol = meta.get("tolerance_m")
-    if isinstance(tol, (int, float)) and math.isfinite(tol):
-        for sign in (1, -1):
-            ax.axhline(sign * tol * 1e9, color="#27ae60", lw=0.8, ls=":")
-    ax = axes[2]
-    ax.plot(t, volts, color="#8e44ad", lw=0.6)
-    ax.set_ylabel("voltage (V)")
-    ax.set_xlabel("plant time (s)")
-    ax.grid(alpha=0.3)
-    states = cols["controller_state"]
-    colours = {"stepping": "#f5cba7", "fine": "#aed6f1", "on_target": "#abebc6",
-               "failed": "#f1948a"}
-    for code, name in enumerate(STATES):
-        if name not in colours:
-            continue
-        mask = states == code
-        if mask.any():
-            axes[0].fill_between(t, 0, 1, where=mask, color=colours[name], alpha=0.5,
-                                 transform=axes[0].get_xaxis_transform(), lw=0,
-                                 label=name)
-    axes[0].legend(loc="best", fontsize=8)
-    fig.suptitle(title or meta.get("title", ""), fontsize=10)
-    fig.tight_layout()
-    fig.savefig(output, dpi=120)
-    plt.close(fig)
-    return output
+def steps_from_positions(x_s, x_a, settle=2):
+    """Step per period, from the slider's rest positions.
+
+    The position ``settle`` samples after each drop lies inside the delay, where the
+    slider stands still whatever the sampling phase; successive ones are differenced.
+    """
+    idx = drop_indices(x_a) + 1 + int(settle)
+    x_s = np.asarray(x_s, dtype=float)
+    idx = idx[idx < x_s.size]
+    return np.diff(x_s[idx]) if idx.size >= 2 else np.empty(0)

@@ -4,14 +4,15 @@ This is what the closed-loop controllers of stick-slip positioners do (attocube 
 SmarAct MCS): far from the target the drive makes stick-slip steps (a number of steps
 at a step frequency and amplitude); once the remaining distance is within the plate's
 own stroke, the plate voltage itself positions the stuck slider (fine or "scan" mode).
-No ROS in here: the ``position_controller`` node and the offline loop
-(:func:`run_closed_loop`) drive this same :class:`PositionController`.
+No ROS in here: the ``position_controller`` node and the offline loop drive this same
+:class:`PositionController`.
 
 The controller's only command is ``("stream", samples, final)``: a burst of drive
 samples at ``sample_rate`` (steps, or a slew-limited ramp of the fine mode); ``final``
 marks the end of a burst, after which the amplifier holds the last value (see
 :class:`~inertial_slider_ros.physics.drive.VoltageSource`). One topic, so nothing can
-overtake anything.
+overtake anything. The offline loop that drives it through the core is
+:func:`~inertial_slider_ros.control.closed_loop.run_closed_loop`.
 
 It works in *bursts*: issue one, wait until it has played and the slider has settled,
 measure, decide the next. "Played" is read from the plate-voltage read-back when there is
@@ -26,37 +27,12 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from .physics.waveforms import SHAPES, Waveform
+from ..physics.drive import DEFAULT_SAMPLE_RATE
+from ..physics.waveforms import (PAPER_DRIVE, PAPER_STEP_FREQUENCY, SHAPES, period_samples,
+                                 vendor_waveform)
 
 #: Controller states (also the values of the state topic).
 STATES = ("idle", "stepping", "fine", "on_target", "failed")
-
-#: The paper's period t_r + t_d + t_D = 12 ms + 4 us + 3 ms -> 66.65 Hz.
-PAPER_STEP_FREQUENCY = 1.0 / (12e-3 + 4e-6 + 3e-3)
-#: The paper's split of the period: rise 12 ms, delay 3 ms (4 : 1).
-PAPER_RISE_FRACTION = 12e-3 / (12e-3 + 3e-3)
-
-
-def vendor_waveform(step_frequency, amplitude, shape="exponential", drop_time=4e-6,
-                    direction=1, rise_fraction=PAPER_RISE_FRACTION):
-    """The stick-slip drive for a step frequency (Hz) and amplitude (V), vendor style.
-
-    Stick-slip drivers are set by step frequency and amplitude; the paper's drive is set
-    by rise, drop and delay times. The period 1/f less the drop is split between rise and
-    delay as in the paper (4 : 1), so ``vendor_waveform(PAPER_STEP_FREQUENCY, 300)`` is
-    the paper's drive (12 ms rise, 4 us drop, 3 ms delay).
-    """
-    if not (math.isfinite(step_frequency) and step_frequency > 0):
-        raise ValueError(f"step_frequency: {step_frequency!r} must be a finite number > 0 Hz")
-    if not 0.0 < rise_fraction <= 1.0:
-        raise ValueError(f"rise_fraction: {rise_fraction!r} must be in (0, 1]")
-    rest = 1.0 / step_frequency - drop_time
-    if rest <= 0.0:
-        raise ValueError(f"step_frequency: {step_frequency:g} Hz leaves no time for the rise "
-                         f"(its period is shorter than the {drop_time:g} s drop)")
-    return Waveform(shape=shape, amplitude=amplitude, rise_time=rise_fraction * rest,
-                    drop_time=drop_time, delay_time=(1.0 - rise_fraction) * rest,
-                    direction=direction)
 
 
 @dataclass
@@ -65,9 +41,9 @@ class ControllerSettings:
 
     tolerance: float = 1e-9          # m: on target when |target - position| <= this
     step_frequency: float = PAPER_STEP_FREQUENCY  # Hz: maximum step frequency
-    amplitude: float = 300.0         # V: step amplitude
-    shape: str = "exponential"       # rise shape of the steps
-    drop_time: float = 4e-6          # s
+    amplitude: float = PAPER_DRIVE["amplitude"]  # V: step amplitude
+    shape: str = PAPER_DRIVE["shape"]            # rise shape of the steps
+    drop_time: float = PAPER_DRIVE["drop_time"]  # s
     stroke_per_volt: float = 5.84e-10  # m/V: the plate's free stroke (fine-mode gain model)
     fine_voltage: float = 400.0      # V: the fine mode keeps |V| below this
     fine_gain: float = 0.9           # fraction of the error a fine move corrects
@@ -79,7 +55,7 @@ class ControllerSettings:
     travel_max: float = 2.5e-3       # m
     move_timeout: float = 120.0      # s of plant time before a move fails
     sensor_resolution: float = 0.0   # m: position read-out quantisation (0: ideal)
-    sample_rate: float = 250000.0    # Hz: the stream's sample rate
+    sample_rate: float = DEFAULT_SAMPLE_RATE  # Hz: the stream's sample rate
 
     def check(self):
         """Raise ValueError naming the first setting out of range."""
@@ -440,9 +416,7 @@ class PositionController:
 
     def _steps_samples(self, direction, n):
         """Samples of n stepping periods, after a ramp back to 0 V if the plate is not at 0."""
-        wf = self.waveform(direction)
-        fs = self.settings.sample_rate
-        one = wf.voltage(np.arange(1, int(round(wf.period * fs)) + 1) / fs)
+        one = period_samples(self.waveform(direction), self.settings.sample_rate)
         parts = []
         if abs(self.volts) > 0.0:
             parts.append(self._ramp(self.volts, 0.0))
@@ -479,89 +453,3 @@ class PositionController:
                         else f"{m.settling_time:.4f}",
                         "failure": m.reason})
         return out
-
-
-@dataclass
-class MoveResult:
-    """One move of :func:`run_closed_loop`."""
-
-    target: float
-    start_time: float
-    state: str
-    final_position: float
-    final_error: float
-    settling_time: float
-    steps: int
-    fine_moves: int
-    reason: str = ""
-
-    def to_dict(self):
-        """JSON-ready."""
-        return {k: (v if not isinstance(v, float) or math.isfinite(v) else None)
-                for k, v in self.__dict__.items()}
-
-
-#: Columns of a closed-loop recording (offline and over topics).
-RECORD_COLUMNS = ("t_s", "slider_position_m", "piezo_position_m", "voltage_V", "target_m",
-                  "controller_state")
-
-
-def run_closed_loop(config, targets, settings=None, hold_time=0.2, control_period=1e-3,
-                    latency=20e-3, sample_rate=250000.0, progress=None, read_back=True):
-    """Move to each target in turn through the core alone (no ROS), as the nodes would.
-
-    The same :class:`PositionController` and the same simulated amplifier
-    (:class:`~inertial_slider_ros.physics.drive.VoltageSource`, with its jitter buffer of
-    ``latency`` s) as ``position_controller`` and ``slider_sim``; the controller sees the
-    position every ``control_period`` s. Each move ends when the controller is on
-    target or has failed, then ``hold_time`` s pass before the next target.
-    ``read_back=False`` withholds the plate-voltage read-back (the controller then
-    trusts ``dead_time``). Returns (list of :class:`MoveResult`, recording array with
-    :data:`RECORD_COLUMNS`).
-    """
-    from .physics.drive import VoltageSource
-    from .physics.run import make_simulator
-
-    settings = settings or ControllerSettings.for_config(config, sample_rate=sample_rate)
-    ctrl = PositionController(settings)
-    sim = make_simulator(config)
-    source = VoltageSource(sample_rate, config.max_voltage, latency=latency)
-    n_tick = int(round(control_period * sample_rate))
-    sim.prepare([[1.0 / sample_rate, 0, 0, 0, 0, 0, 0], [32.0 / sample_rate, 0, 0, 0, 0, 0, 0]])
-    rows = []
-    results = []
-    t = 0.0
-    for i, target in enumerate(targets):
-        snap = sim.snapshot()
-        reason = ctrl.set_target(target, t, snap["x_s"])
-        if reason:
-            try:
-                value = float(target)
-            except (TypeError, ValueError):
-                value = math.nan
-            results.append(MoveResult(value, t, "refused", snap["x_s"], math.nan,
-                                      math.nan, 0, 0, reason))
-            continue
-        move = ctrl.move
-        end_hold = math.inf
-        while t < end_hold:
-            snap = sim.snapshot()
-            for _, samples, final in ctrl.update(t, snap["x_s"]):
-                for k in range(0, samples.size, source.max_chunk):
-                    source.push_chunk(samples[k:k + source.max_chunk],
-                                      final=final and k + source.max_chunk >= samples.size)
-            if ctrl.state in ("on_target", "failed") and end_hold == math.inf:
-                end_hold = t + hold_time
-            out, _ = sim.advance(source.pieces(n_tick))
-            t += n_tick / sample_rate
-            if read_back:
-                ctrl.observe_voltage(t, out[-1, 7])
-            rows.append((t, out[-1, 1], out[-1, 3], out[-1, 7], move.target,
-                         STATES.index(ctrl.state)))
-        x = sim.snapshot()["x_s"]
-        results.append(MoveResult(move.target, move.start_time, ctrl.state, x,
-                                  move.target - x, move.settling_time, move.steps,
-                                  move.fine_moves, move.reason))
-        if progress:
-            progress(i + 1, len(targets))
-    return results, np.array(rows).reshape(-1, len(RECORD_COLUMNS))

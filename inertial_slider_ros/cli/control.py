@@ -1,20 +1,19 @@
 """Commands of ``inertial-slider`` for closed-loop experiments: move, target-sweep, record, plot.
 
-``move`` and ``target-sweep`` run the closed loop through the core alone (no ROS);
+``move`` and ``target-sweep`` run the closed loop through the core alone (no ROS, see
+:mod:`inertial_slider_ros.control.closed_loop`);
 ``record`` records the topics of a running ROS experiment to a file; ``plot`` draws any
 recording (offline or over topics: the format is the same).
 """
 
 import json
-import math
 import os
 import re
 import sys
-from concurrent.futures import ProcessPoolExecutor
 
-import numpy as np
-
-from .control import ControllerSettings, run_closed_loop
+from ..control.closed_loop import (MOVE_TABLE_HEADER, move_line, run_closed_loop,
+                                   run_target_sweep, sweep_table, sweep_targets)
+from ..control.controller import ControllerSettings
 
 _UNITS = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "nm": 1e-9, "pm": 1e-12}
 _LENGTH = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(m|mm|um|nm|pm)?\s*$")
@@ -46,18 +45,11 @@ def _settings(args, config):
     return ControllerSettings.for_config(config, **changes)
 
 
-def _move_line(r):
-    err = "" if not math.isfinite(r.final_error) else f"{r.final_error * 1e9:+9.3f}"
-    settle = "" if not math.isfinite(r.settling_time) else f"{r.settling_time:8.3f}"
-    reason = f"  ({r.reason})" if r.reason else ""
-    return (f"  {r.target * 1e6:+12.6f} um  {r.state:10s} {err:>10s} nm  {settle:>8s} s  "
-            f"{r.steps:+6d} steps  {r.fine_moves:3d} fine{reason}")
-
-
 def cmd_move(args):
     """Closed-loop moves to the targets, in turn, through the core."""
-    from .physics.config import load_config
-    from .recording import plot_rows, write_recording
+    from ..control.recording import write_recording
+    from ..physics.config import load_config
+    from .plots import plot_rows
     config = load_config(args.config)
     settings = _settings(args, config)
     results, rows = run_closed_loop(
@@ -79,95 +71,16 @@ def cmd_move(args):
     else:
         print(f"{config.path}: closed loop, tolerance {settings.tolerance * 1e9:g} nm, steps at "
               f"{settings.step_frequency:.4g} Hz, {settings.amplitude:g} V")
-        print("        target      state          error      settling   steps       fine")
+        print(MOVE_TABLE_HEADER)
         for r in results:
-            print(_move_line(r))
+            print(move_line(r))
     return 0 if all(r.state == "on_target" for r in results) else 1
-
-
-def sweep_targets(points=11, low=10e-9, high=100e-6):
-    """Targets from ``low`` to ``high`` (log-spaced), both directions."""
-    mags = np.geomspace(low, high, points)
-    return [float(v) for v in np.concatenate([mags, -mags])]
-
-
-def _one_move(job):
-    config, target, settings = job
-    results, _ = run_closed_loop(config, [target], settings, hold_time=0.05)
-    return results[0]
-
-
-def run_target_sweep(config, targets, settings, workers=None, progress=None):
-    """Each target from rest (a fresh plant each), in parallel processes."""
-    jobs = [(config, t, settings) for t in targets]
-    workers = workers or min(len(jobs), os.cpu_count() or 1)
-    out = []
-    if workers <= 1:
-        for job in jobs:
-            out.append(_one_move(job))
-            if progress:
-                progress(len(out), len(jobs))
-        return out
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        for r in pool.map(_one_move, jobs):
-            out.append(r)
-            if progress:
-                progress(len(out), len(jobs))
-    return out
-
-
-def plot_sweep(path, results, tolerance, title, others=None, label="offline core",
-               others_label="over DDS"):
-    """Final error and settling time against target distance, both directions.
-
-    ``others``: a second set of results (the same targets over topics) drawn as markers.
-    """
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(6.8, 6.4), sharex=True)
-    sets = [(results, "-", label, 4)] + ([(others, "", others_label, 7)] if others else [])
-    for rset, line, name, size in sets:
-        for sign, colour, direction in ((1, "#1f5f9f", "+"), (-1, "#c0392b", "-")):
-            rs = [r for r in rset if np.sign(r.target) == sign and r.state == "on_target"]
-            d = np.array([abs(r.target) for r in rs])
-            err = np.array([abs(r.final_error) for r in rs]) * 1e9
-            settle = np.array([r.settling_time for r in rs])
-            marker = ("o" if sign > 0 else "s") if line else ("x" if sign > 0 else "+")
-            style = dict(color=colour, ls=line or "none", marker=marker, ms=size,
-                         label=f"{name}, {direction}", lw=1.0)
-            ax1.loglog(d * 1e6, np.maximum(err, 1e-3), **style)
-            ax2.loglog(d * 1e6, settle, **style)
-    ax1.axhline(tolerance * 1e9, color="#27ae60", ls=":", label="tolerance")
-    ax1.set_ylabel("|final error| (nm)")
-    ax1.legend(fontsize=7, ncol=2, loc="best")
-    ax1.grid(alpha=0.3, which="both")
-    ax2.set_ylabel("settling time (s)")
-    ax2.set_xlabel("move distance (um)")
-    ax2.grid(alpha=0.3, which="both")
-    ax1.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def sweep_table(results):
-    """Text table of a target sweep, one line per target, and a summary."""
-    lines = ["        target      state          error      settling   steps       fine"]
-    lines += [_move_line(r) for r in results]
-    ok = [r for r in results if r.state == "on_target"]
-    if ok:
-        err = np.abs([r.final_error for r in ok]) * 1e9
-        settle = np.array([r.settling_time for r in ok])
-        lines.append(f"{len(ok)}/{len(results)} on target; |error| median {np.median(err):.3f} "
-                     f"nm, max {err.max():.3f} nm; settling median {np.median(settle):.3f} s, "
-                     f"max {settle.max():.3f} s")
-    return "\n".join(lines)
 
 
 def cmd_target_sweep(args):
     """Closed-loop moves from rest to targets spanning low..high, both directions."""
-    from .physics.config import load_config
+    from ..physics.config import load_config
+    from .plots import plot_target_sweep
     config = load_config(args.config)
     settings = _settings(args, config)
     if not 0 < args.min < args.max:
@@ -180,9 +93,9 @@ def cmd_target_sweep(args):
     results = run_target_sweep(config, targets, settings, args.workers,
                                progress if sys.stderr.isatty() else None)
     if args.plot:
-        plot_sweep(args.plot, results, settings.tolerance,
-                   f"closed-loop moves from rest, {os.path.basename(config.path)}: "
-                   f"tolerance {settings.tolerance * 1e9:g} nm")
+        plot_target_sweep(args.plot, results, settings.tolerance,
+                          f"closed-loop moves from rest, {os.path.basename(config.path)}: "
+                          f"tolerance {settings.tolerance * 1e9:g} nm")
     if args.json:
         print(json.dumps({"moves": [r.to_dict() for r in results],
                           "tolerance_m": settings.tolerance}))
@@ -196,10 +109,11 @@ def cmd_target_sweep(args):
 def cmd_record(args):
     """Record the topics of a running experiment to a file."""
     try:
-        from .experiment import Recording, record_topics
+        from ..harness.experiments import record_topics
+        from ..harness.recorder import Recording
     except ImportError as exc:
         raise ValueError(f"recording needs rclpy (pip install .[ros]): {exc}") from None
-    from .recording import write_recording
+    from ..control.recording import write_recording
     if args.domain_id is not None:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
     print(f"[record] waiting for slider/joint_states, then recording {args.duration:g} s "
@@ -223,7 +137,7 @@ def cmd_record(args):
 
 def cmd_plot(args):
     """Plot a recording (position and target, error, voltage, state)."""
-    from .recording import plot_recording
+    from .plots import plot_recording
     output = args.output or os.path.splitext(args.recording)[0] + ".png"
     plot_recording(args.recording, output)
     print(output)

@@ -1,0 +1,1 @@
+"""The ``inertial-slider`` command line, the demo and every plot."""

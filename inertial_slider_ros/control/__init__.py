@@ -1,0 +1,1 @@
+"""Closed-loop positioning (no ROS): the controller, the offline loop, recordings."""

@@ -1,0 +1,183 @@
+"""Experiments through real node processes, recorded from this one (demo, tests, benchmarks).
+
+:func:`run_topic_experiment` runs ``slider_sim`` and ``waveform_generator`` and records
+them; :func:`run_closed_loop_over_topics` sends targets to ``slider_sim`` and
+``position_controller``; :func:`record_topics` records a running experiment. Comparison
+with the offline core is the caller's.
+"""
+
+import math
+import os
+import time
+
+import numpy as np
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+
+from ..nodes import interface as api
+from .processes import ros_environment, start_nodes, stop_nodes
+from .recorder import Graph, Recording, make_recorder
+
+
+def run_topic_experiment(duration, domain_id, sim_args=(), gen_args=(), log_dir=None,
+                         progress=None):
+    """Start both nodes, record ``duration`` s after the first state arrives, stop them.
+
+    Returns (recording, [(exit code, stop seconds)] for slider_sim and waveform_generator).
+    """
+    env = ros_environment(domain_id)
+    os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    recording = Recording()
+    procs = start_nodes(env, sim_args, gen_args, log_dir)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("experiment_recorder", context=context)
+    make_recorder(node, recording)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        start = time.monotonic()
+        first = None
+        while time.monotonic() - start < duration + 60.0:
+            executor.spin_once(timeout_sec=0.05)
+            if first is None and recording.states:
+                first = time.monotonic()
+            if first is not None:
+                elapsed = time.monotonic() - first
+                if progress:
+                    progress(min(elapsed / duration, 1.0))
+                if elapsed >= duration:
+                    break
+            if any(p.poll() is not None for p in procs):
+                break
+    finally:
+        stopped = stop_nodes(procs)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return recording, stopped
+
+
+def run_closed_loop_over_topics(targets, domain_id, hold_time=0.3, sim_args=(),
+                                ctrl_args=(), log_dir=None, move_timeout=120.0,
+                                progress=None, reset_between=False):
+    """Closed-loop moves through real nodes: slider_sim and position_controller processes.
+
+    Publishes each target on ``slider/target`` once the previous move has ended (on
+    target or failed, then ``hold_time`` s) and records everything. A target the
+    controller refuses is reported as refused (seen in its diagnostics). With
+    ``reset_between`` every move starts from rest at zero (service slider/reset).
+    Returns (list of move dicts, Recording, [(exit code, stop s)] of the two processes).
+    """
+    env = ros_environment(domain_id)
+    recording = Recording()
+    procs = start_nodes(env, sim_args, ctrl_args, log_dir, second="position_controller")
+    graph = Graph("closed_loop_experiment", recording, domain_id)
+    pub = graph.node.create_publisher(Float64, api.TOPIC_TARGET,
+                                      QoSProfile(depth=10,
+                                                 reliability=ReliabilityPolicy.RELIABLE))
+    moves = []
+
+    def refused_count():
+        last = recording.controller[-1] if recording.controller else {}
+        return int(last.get("refused_targets", 0))
+
+    try:
+        # ready: states flow, and the controller has a measurement and hears targets
+        ready = graph.spin_for(60.0, lambda: (
+            recording.states and recording.modes and recording.controller
+            and recording.controller[-1].get("measured_position_m")
+            and pub.get_subscription_count() > 0))
+        if not ready or any(p.poll() is not None for p in procs):
+            raise RuntimeError("slider_sim or position_controller did not come up "
+                               f"(logs in {log_dir})" if log_dir else
+                               "slider_sim or position_controller did not come up")
+        reset = graph.node.create_client(Trigger, api.SERVICE_RESET)
+        cancel = graph.node.create_client(Trigger, api.SERVICE_CANCEL)
+        for i, target in enumerate(targets):
+            if reset_between:
+                # the controller holds its last target against disturbances: cancel first
+                for client in (cancel, reset):
+                    if not client.wait_for_service(timeout_sec=10.0):
+                        raise RuntimeError(f"{client.srv_name} is not available")
+                    future = client.call_async(Trigger.Request())
+                    graph.spin_for(10.0, future.done)
+                n_diag = len(recording.controller)
+                # at rest at zero, and the controller has seen it (states queued before
+                # the reset must not start the next move)
+                graph.spin_for(10.0, lambda: any(
+                    abs(float(d.get("measured_position_m") or "nan")) < 1e-12
+                    for d in recording.controller[n_diag:]))
+            n_modes, n_refused = len(recording.modes), refused_count()
+            t_pub = recording.latest_stamp()
+            pub.publish(Float64(data=float(target)))
+
+            def ended():
+                new = [m for _, m in recording.modes[n_modes:]]
+                return any(m in ("on_target", "failed") for m in new) \
+                    or refused_count() > n_refused
+
+            graph.spin_for(move_timeout + 5.0, ended)
+            new = recording.modes[n_modes:]
+            done = next(((t, m) for t, m in new if m in ("on_target", "failed")), None)
+            if done is None:
+                moves.append({"target": float(target), "state": "refused" if
+                              refused_count() > n_refused else "timeout",
+                              "reason": (recording.controller[-1].get("last_refusal", "")
+                                         if recording.controller else "")})
+                continue
+            graph.spin_for(hold_time)
+
+            def this_move():
+                # the controller's newest report on this target, once it has settled
+                # (or failed): it carries the steps and the settling time
+                for d in reversed(recording.controller):
+                    try:
+                        same = math.isclose(float(d.get("target_m") or "nan"), target,
+                                            rel_tol=1e-6, abs_tol=1e-15)
+                    except ValueError:
+                        same = False
+                    if same and (d.get("settling_time_s") or d.get("failure")):
+                        return d
+                return None
+
+            graph.spin_for(5.0, lambda: this_move() is not None)
+            data = recording.array()
+            tail = data[data[:, 0] >= data[-1, 0] - 0.05]
+            x = float(np.mean(tail[:, 1]))
+            diag = this_move() or {}
+            moves.append({"target": float(target), "state": done[1],
+                          "final_position": x, "final_error": float(target) - x,
+                          "settling_time": done[0] - t_pub, "start_time": t_pub,
+                          "steps": int(diag.get("steps", 0)),
+                          "fine_moves": int(diag.get("fine_moves", 0)),
+                          "controller_settling_time": float(diag.get("settling_time_s")
+                                                            or "nan"),
+                          "reason": diag.get("failure", "")})
+            if progress:
+                progress(i + 1, len(targets))
+    finally:
+        stopped = stop_nodes(procs)
+        graph.close()
+    return moves, recording, stopped
+
+
+def record_topics(duration, domain_id=None, wait=60.0, recording=None):
+    """Record the topics of a running experiment for ``duration`` s from the first state.
+
+    Waits up to ``wait`` s for the first message on slider/joint_states (a simulator that
+    is still starting), then records ``duration`` s of wall-clock time into
+    ``recording`` (a new :class:`Recording` if None), which it returns.
+    """
+    recording = Recording() if recording is None else recording
+    graph = Graph("experiment_recorder", recording, domain_id)
+    try:
+        if graph.spin_for(wait, lambda: bool(recording.states)):
+            graph.spin_for(duration)
+    finally:
+        graph.close()
+    return recording
