@@ -1,5 +1,5 @@
 # ROS parameters of both nodes (ros2 run ... --ros-args --params-file config/nodes.yaml).
-# These are the defaults: the paper's exponential drive on the default plant.
+# These are the defaults; the drive's come from the device file (config_file).
 slider_sim:
   ros__parameters:
     sample_rate: 250000.0      # Hz, shared with waveform_generator: the 4 us drop = 1 sample
@@ -13,12 +13,9 @@ slider_sim:
     diagnostics_rate: 2.0      # Hz
 waveform_generator:
   ros__parameters:
-    shape: exponential
-    amplitude: 300.0
-    rise_time: 0.012
-    drop_time: 4.0e-6
-    delay_time: 0.003
-    direction: 1
+    # shape, amplitude, rise_time, drop_time, delay_time and direction default to the
+    # waveform section of the device file (config_file): the paper's drive in the shipped
+    # configs. Set them here to override it.
     sample_rate: 250000.0
     chunk_time: 0.005
     lead_time: 0.05

@@ -1,5 +1,5 @@
 # The source paper's device and drive on the lumped two-body plant (the paper's
-# semi-analytical model). Equations and symbols: MODEL.md. SI units.
+# semi-analytical model). Equations and symbols: docs/model.md. SI units.
 description: >
   PZT-5A shear plate 5 x 5 x 0.75 mm between Cu-Be electrodes, two 2 mm steel balls as the
   slider, exponential drive of 300 V (12 ms rise, 4 us drop, 3 ms delay), LuGre friction.

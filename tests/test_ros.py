@@ -6,20 +6,18 @@ timed assertions: the figures of time (real-time factor, CPU) live in benchmarks
 
 import math
 import os
-import time
 
 import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import Float64, Float64MultiArray, Int64  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from inertial_slider_ros.harness.experiments import run_topic_experiment  # noqa: E402
-from inertial_slider_ros.harness.recorder import Recording, make_recorder  # noqa: E402
+from inertial_slider_ros.harness.recorder import Graph, Recording, make_recorder  # noqa: E402
 from inertial_slider_ros.nodes.interface import COMMAND_QOS  # noqa: E402
 from inertial_slider_ros.physics.config import default_config_path, load_config  # noqa: E402
 from inertial_slider_ros.physics.run import simulate  # noqa: E402
@@ -35,40 +33,10 @@ def offline_step():
     return simulate(load_config(default_config_path()), 8).mean_step_m
 
 
-class Graph:
-    """A private rclpy context with an executor, for in-process tests."""
-
-    def __init__(self, offset):
-        os.environ["ROS_DOMAIN_ID"] = str(_BASE_DOMAIN + offset)
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.nodes = []
-
-    def add(self, node):
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
-    def spin(self, seconds, until=None):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.01)
-            if until is not None and until():
-                return True
-        return until is None
-
-    def close(self):
-        self.executor.shutdown()
-        for node in self.nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-
-
 @pytest.fixture()
 def graph(request):
-    g = Graph(request.param if hasattr(request, "param") else 0)
+    offset = request.param if hasattr(request, "param") else 0
+    g = Graph("probe", domain_id=_BASE_DOMAIN + offset)
     yield g
     g.close()
 
@@ -86,11 +54,11 @@ def test_two_nodes_in_one_process_give_the_offline_step(graph, offline_step):
     """Both nodes and a recorder in one process, real DDS between them: the mean step
     seen on slider/joint_states is the offline core's within 1 %."""
     _nodes(graph)
-    probe = graph.add(rclpy.create_node("probe", context=graph.context))
+    probe = graph.node
     rec = Recording()
     make_recorder(probe, rec)
-    assert graph.spin(30.0, until=lambda: len(rec.states) > 0)
-    graph.spin(5.0)
+    assert graph.spin_for(30.0, until=lambda: len(rec.states) > 0)
+    graph.spin_for(5.0)
     steps = rec.steps(skip_s=1.0)
     assert steps.size >= 40        # one process shares its core: slower than real time
     assert abs(np.median(steps) / offline_step - 1.0) < 0.01
@@ -104,13 +72,13 @@ def test_bad_input_does_no_harm(graph):
     event is counted in /diagnostics."""
     from inertial_slider_ros.nodes.slider_sim import SliderSim
     sim = graph.add(SliderSim(context=graph.context))
-    probe = graph.add(rclpy.create_node("probe", context=graph.context))
+    probe = graph.node
     rec = Recording()
     make_recorder(probe, rec)
     wave = probe.create_publisher(Float64MultiArray, "piezo/voltage_waveform", COMMAND_QOS)
     volt = probe.create_publisher(Float64, "piezo/voltage", COMMAND_QOS)
-    assert graph.spin(20.0, until=lambda: wave.get_subscription_count() > 0
-                      and len(rec.states) > 0)
+    assert graph.spin_for(20.0, until=lambda: wave.get_subscription_count() > 0
+                          and len(rec.states) > 0)
 
     def chunk(values, size=None):
         msg = Float64MultiArray()
@@ -138,7 +106,7 @@ def test_bad_input_does_no_harm(graph):
     assert not any(r.successful for r in results)
     assert all(r.reason for r in results)
     assert sim.set_parameters([Parameter("latency", value=0.01)])[0].successful
-    graph.spin(2.0)
+    graph.spin_for(2.0)
     diag = rec.last_diagnostics()
     assert int(diag["rejected_chunks"]) >= 3          # NaN, inf, malformed layout
     assert int(diag["empty_chunks"]) >= 1
@@ -150,7 +118,7 @@ def test_bad_input_does_no_harm(graph):
     assert all(math.isfinite(snap[k]) for k in ("x_s", "x_a", "v_s", "v_a", "F"))
     assert abs(sim.source.output) <= sim.source.max_voltage
     n_before = len(rec.states)
-    graph.spin(0.5)
+    graph.spin_for(0.5)
     assert len(rec.states) > n_before                 # still publishing
 
 
@@ -159,25 +127,25 @@ def test_reset_returns_the_slider_to_zero(graph, offline_step):
     """Service slider/reset: the plant is back at rest at zero with its clock restarted,
     and the stream that goes on drives it forward again by the offline step."""
     sim, gen = _nodes(graph)
-    probe = graph.add(rclpy.create_node("probe", context=graph.context))
+    probe = graph.node
     rec = Recording()
     make_recorder(probe, rec)
-    assert graph.spin(30.0, until=lambda: len(rec.states) > 0 and rec.states[-1][1] > 1e-6)
+    assert graph.spin_for(30.0, until=lambda: len(rec.states) > 0 and rec.states[-1][1] > 1e-6)
     client = probe.create_client(Trigger, "slider/reset")
     assert client.wait_for_service(timeout_sec=10.0)
     t_before = sim.plant_time()
     n_before = len(rec.states)
     future = client.call_async(Trigger.Request())
-    assert graph.spin(10.0, until=future.done)
+    assert graph.spin_for(10.0, until=future.done)
     assert future.result().success
     assert sim.plant_time() < t_before          # the plant's clock restarted
     # states at rest at zero follow (before the stream moves the slider again); the
     # probe may first work through states queued before the reset
-    assert graph.spin(10.0, until=lambda: any(abs(s[1]) < 1e-12
-                                              for s in rec.states[n_before:]))
+    assert graph.spin_for(10.0, until=lambda: any(abs(s[1]) < 1e-12
+                                                  for s in rec.states[n_before:]))
     zero = next(i for i in range(n_before, len(rec.states)) if abs(rec.states[i][1]) < 1e-12)
     # ... and the drive that goes on moves it from there: about two steps in 0.04 s
-    assert graph.spin(20.0, until=lambda: rec.states[-1][1] > 1.5 * offline_step)
+    assert graph.spin_for(20.0, until=lambda: rec.states[-1][1] > 1.5 * offline_step)
     assert min(s[1] for s in rec.states[zero:]) > -0.1 * offline_step
 
 
@@ -194,12 +162,12 @@ def test_counted_steps_move_the_given_number_of_periods(graph, offline_step):
         Parameter("continuous", value=False),
         Parameter("step_frequency", value=PAPER_STEP_FREQUENCY)]))
     assert gen.waveform.rise_time == pytest.approx(12e-3, rel=1e-9)
-    probe = graph.add(rclpy.create_node("probe", context=graph.context))
+    probe = graph.node
     steps_pub = probe.create_publisher(Int64, "waveform/steps", COMMAND_QOS)
-    assert graph.spin(20.0, until=lambda: steps_pub.get_subscription_count() > 0
-                      and gen.pub.get_subscription_count() > 0)
+    assert graph.spin_for(20.0, until=lambda: steps_pub.get_subscription_count() > 0
+                          and gen.pub.get_subscription_count() > 0)
     steps_pub.publish(Int64(data=-5))
-    graph.spin(5 * 0.015 + 1.5)
+    graph.spin_for(5 * 0.015 + 1.5)
     x = sim.sim.snapshot()["x_s"]
     assert x == pytest.approx(-5 * offline_step, rel=0.02)
     # the last chunk ends the burst: 0 V is held without an underrun
@@ -241,13 +209,13 @@ def test_publish_clock_stamps_states_with_plant_time(graph):
     from inertial_slider_ros.nodes.slider_sim import SliderSim
     graph.add(SliderSim(context=graph.context, parameter_overrides=[
         Parameter("publish_clock", value=True), Parameter("time_scale", value=5.0)]))
-    probe = graph.add(rclpy.create_node("probe", context=graph.context))
+    probe = graph.node
     rec = Recording()
     make_recorder(probe, rec)
     clock = []
     probe.create_subscription(Clock, "/clock",
                               lambda m: clock.append(m.clock.sec + m.clock.nanosec * 1e-9), 50)
-    assert graph.spin(30.0, until=lambda: len(clock) > 20 and len(rec.states) > 50)
+    assert graph.spin_for(30.0, until=lambda: len(clock) > 20 and len(rec.states) > 50)
     stamps = np.array([s[0] for s in rec.states])
     assert stamps[0] < 60.0                      # plant time from zero, not the epoch
     assert np.all(np.diff(stamps) > 0)
@@ -265,7 +233,7 @@ def test_use_sim_time_follows_an_external_clock(graph):
     paper = os.path.join(os.path.dirname(default_config_path()), "paper.yaml")
     sim = graph.add(SliderSim(context=graph.context, parameter_overrides=[
         Parameter("use_sim_time", value=True), Parameter("config_file", value=paper)]))
-    probe = graph.add(rclpy.create_node("clock_source", context=graph.context))
+    probe = graph.node
     pub = probe.create_publisher(Clock, "/clock", 10)
     state = {"t": 100.0, "run": True}
 
@@ -276,13 +244,13 @@ def test_use_sim_time_follows_an_external_clock(graph):
         pub.publish(Clock(clock=Time(sec=ns // 10**9, nanosec=ns % 10**9)))
 
     probe.create_timer(0.002, tick)
-    assert graph.spin(20.0, until=lambda: sim.plant_time() > 0.2)
+    assert graph.spin_for(20.0, until=lambda: sim.plant_time() > 0.2)
     t0, p0 = state["t"], sim.plant_time()
-    graph.spin(1.0)
+    graph.spin_for(1.0)
     advanced, plant = state["t"] - t0, sim.plant_time() - p0
     assert advanced > 0.2 and abs(plant - advanced) < 0.1 * advanced + 0.02
     state["run"] = False                    # the external clock stops: so does the plant
-    graph.spin(0.3)
+    graph.spin_for(0.3)
     p1 = sim.plant_time()
-    graph.spin(1.0)
+    graph.spin_for(1.0)
     assert sim.plant_time() - p1 < 0.005

@@ -19,6 +19,13 @@ def _pyplot():
     return matplotlib, plt
 
 
+def _save(fig, path):
+    _, plt = _pyplot()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def plot_steps(path, labels, steps_nm, title):
     """Bar chart of the step per period for each label (the paper's Fig. 14 style)."""
     _, plt = _pyplot()
@@ -30,9 +37,7 @@ def plot_steps(path, labels, steps_nm, title):
     ax.set_ylabel("step per period (nm)")
     ax.set_ylim(min(steps_nm) * 0.95, max(steps_nm) * 1.03)
     ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_trace(path, result, config):
@@ -49,9 +54,7 @@ def plot_trace(path, result, config):
     ax2.set_xlabel("time (ms)")
     ax1.set_title(f"{config.waveform.shape} drive, {config.friction.model} friction: mean step "
                   f"{result.mean_step_m * 1e9:.2f} nm", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_parameter_sweep(path, values, steps, label, unit, scale, title, symlog=False):
@@ -68,9 +71,7 @@ def plot_parameter_sweep(path, values, steps, label, unit, scale, title, symlog=
     ax.set_ylabel("step per period (nm)")
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_target_sweep(path, results, tolerance, title, others=None, label="offline core",
@@ -101,9 +102,7 @@ def plot_target_sweep(path, results, tolerance, title, others=None, label="offli
     ax2.set_xlabel("move distance (um)")
     ax2.grid(alpha=0.3, which="both")
     ax1.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_demo(path, data, title):
@@ -124,9 +123,7 @@ def plot_demo(path, data, title):
     ax2.set_xlabel("plant time (ms)")
     ax2.set_ylabel("position (nm)")
     ax2.legend(loc="upper left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_recording(path, output, title=None):
@@ -180,7 +177,5 @@ def plot_rows(rows, output, meta=None, title=""):
                                  label=name)
     axes[0].legend(loc="best", fontsize=8)
     fig.suptitle(title or meta.get("title", ""), fontsize=10)
-    fig.tight_layout()
-    fig.savefig(output, dpi=120)
-    plt.close(fig)
+    _save(fig, output)
     return output

@@ -126,31 +126,47 @@ def make_recorder(node, recording):
 
 
 class Graph:
-    """An in-process rclpy node on its own context, with a recorder attached."""
+    """rclpy nodes in this process on their own context and executor, spun on demand.
 
-    def __init__(self, name, recording, domain_id=None):
-        """Create the node ``name`` on a new context, recording into ``recording``."""
+    ``Graph(name, recording)`` creates the node ``name`` (with a recorder attached when
+    ``recording`` is given); :meth:`add` puts more nodes (a simulator, a generator) on the
+    same executor; :meth:`spin_for` spins them from the caller's thread.
+    """
+
+    def __init__(self, name, recording=None, domain_id=None):
+        """Create the context and the node ``name``; a private domain if one is given."""
         if domain_id is not None:
             os.environ["ROS_DOMAIN_ID"] = str(int(domain_id))
             os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node(name, context=self.context)
-        make_recorder(self.node, recording)
         self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        self.nodes = []
+        self.node = self.add(rclpy.create_node(name, context=self.context))
+        if recording is not None:
+            make_recorder(self.node, recording)
+
+    def add(self, node):
+        """Spin ``node`` (created with ``context=graph.context``) with the others."""
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
 
     def spin_for(self, seconds, until=None):
-        """Spin for up to ``seconds``; stop early when ``until()`` is true."""
+        """Spin for up to ``seconds``; stop early when ``until()`` is true.
+
+        Returns whether ``until()`` became true (True after the full time without one).
+        """
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
+            self.executor.spin_once(timeout_sec=0.01)
             if until is not None and until():
                 return True
-        return False
+        return until is None
 
     def close(self):
-        """Shut the executor, the node and the context down."""
+        """Shut the executor, the nodes and the context down."""
         self.executor.shutdown()
-        self.node.destroy_node()
+        for node in self.nodes:
+            node.destroy_node()
         rclpy.try_shutdown(context=self.context)
