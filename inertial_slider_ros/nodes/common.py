@@ -153,18 +153,24 @@ def declare_config_file(node, description):
 
 
 class ParameterNode(Node):
-    """A node that counts (and logs) every refused parameter update.
+    """A node that counts refused parameter updates and survives its own callbacks.
 
     rclpy refuses some updates itself (descriptor type, range, read-only) before any
     callback runs; both public setters, which the parameter services call, pass through
-    here, so every refusal is counted whoever made it.
+    here, so every refusal is counted whoever made it. Every callback the node registers
+    (subscriptions, timers, services, parameter callbacks) is guarded: an exception is
+    logged with its traceback, counted in :attr:`callback_errors`, and the node goes on.
     """
 
     def __init__(self, name, **kwargs):
-        """Create the node with no refusals counted."""
+        """Create the node with nothing counted."""
         super().__init__(name, **kwargs)
         self.rejected_params = 0
+        self.callback_errors = 0
+        self.last_callback_error = ""
+        self._error_throttle = Throttle(5.0)
 
+    # -- parameters ------------------------------------------------------------------------
     def _count_refusals(self, results):
         for result in results:
             if not result.successful:
@@ -183,6 +189,177 @@ class ParameterNode(Node):
         self._count_refusals([result])
         return result
 
+    # -- guarded callbacks -----------------------------------------------------------------
+    def callback_failed(self, where, exc):
+        """Log an exception raised in a callback (with traceback) and count it."""
+        import traceback
+        self.callback_errors += 1
+        self.last_callback_error = f"{where}: {type(exc).__name__}: {exc}"
+        if self._error_throttle.ready(where):
+            self.get_logger().error(
+                f"exception in {where} (counted in /diagnostics, the node goes on):\n"
+                + "".join(traceback.format_exception(exc)))
+
+    def _guard(self, callback, where, failed=None):
+        """``callback`` wrapped so that an exception is counted and does not escape."""
+        import functools
+        import inspect
+        try:
+            required = [p for p in inspect.signature(callback).parameters.values()
+                        if p.default is inspect.Parameter.empty]
+            two = len(required) == 2
+        except (TypeError, ValueError):
+            two = False
+        if two:
+            @functools.wraps(callback)
+            def guarded(a, b):
+                try:
+                    return callback(a, b)
+                except Exception as exc:  # noqa: BLE001 - a callback must not end the node
+                    self.callback_failed(where, exc)
+                    return failed(a, b, exc) if failed else None
+        else:
+            @functools.wraps(callback)
+            def guarded(*args):
+                try:
+                    return callback(*args)
+                except Exception as exc:  # noqa: BLE001 - a callback must not end the node
+                    self.callback_failed(where, exc)
+                    return failed(*args, exc) if failed else None
+        return guarded
+
+    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+        """As rclpy's, with the callback guarded."""
+        return super().create_subscription(msg_type, topic,
+                                           self._guard(callback, f"subscription {topic}"),
+                                           qos_profile, **kwargs)
+
+    def create_timer(self, timer_period_sec, callback, callback_group=None, clock=None,
+                     **kwargs):
+        """As rclpy's, with the callback guarded and, by default, on the steady clock.
+
+        The nodes' timers pace work against wall time; under use_sim_time a timer on the
+        ROS clock would stop with /clock, and a simulator waiting for its stream (lock
+        step) would then wait for ever.
+        """
+        from rclpy.clock import Clock, ClockType
+        name = getattr(callback, "__name__", "timer")
+        return super().create_timer(timer_period_sec, self._guard(callback, f"timer {name}"),
+                                    callback_group=callback_group,
+                                    clock=clock or Clock(clock_type=ClockType.STEADY_TIME),
+                                    **kwargs)
+
+    def create_service(self, srv_type, srv_name, callback, **kwargs):
+        """As rclpy's, with the callback guarded: a failure answers success = false."""
+        def failed(request, response, exc):
+            if hasattr(response, "success"):
+                response.success = False
+            if hasattr(response, "message"):
+                response.message = f"failed: {type(exc).__name__}: {exc}"
+            return response
+        return super().create_service(srv_type, srv_name,
+                                      self._guard(callback, f"service {srv_name}", failed),
+                                      **kwargs)
+
+    def add_on_set_parameters_callback(self, callback):
+        """As rclpy's, guarded: a failing check refuses the update with the reason."""
+        def failed(params, exc):
+            return SetParametersResult(successful=False,
+                                       reason=f"check failed: {type(exc).__name__}: {exc}")
+        return super().add_on_set_parameters_callback(
+            self._guard(callback, "parameter check", failed))
+
+    def add_post_set_parameters_callback(self, callback):
+        """As rclpy's, guarded."""
+        return super().add_post_set_parameters_callback(
+            self._guard(callback, "parameter update"))
+
+    def hardware_id(self):
+        """This node's hardware_id in /diagnostics."""
+        return f"{HARDWARE_ID}:{self.get_fully_qualified_name()}"
+
+
+class RecentEvents:
+    """Which counters grew within the last ``window`` seconds (diagnostics of the present).
+
+    Counters stay cumulative in /diagnostics; the level follows what happened recently,
+    so it returns to OK once the cause is gone.
+    """
+
+    def __init__(self, window=10.0):
+        """Remember counter values for ``window`` seconds."""
+        self.window = float(window)
+        self.history = []            # (time s, {name: value})
+
+    def changed(self, now, counts):
+        """Names whose value differs from ``window`` seconds ago (or from the first seen)."""
+        self.history.append((now, dict(counts)))
+        while len(self.history) > 2 and self.history[1][0] <= now - self.window:
+            self.history.pop(0)
+        old = self.history[0][1]
+        return [k for k, v in counts.items() if v != old.get(k, 0)]
+
+    def clear(self):
+        """Forget the history (a reset: counters start again from zero)."""
+        self.history = []
+
+
+class StateFile:
+    """A node's persistent state: a small YAML file written atomically, read at start.
+
+    A missing file starts fresh; a corrupt or foreign one is refused with one clear line
+    (the node starts fresh and the file stays as it is until the first good save replaces
+    it).
+    """
+
+    FORMAT = "inertial_slider_ros state"
+
+    def __init__(self, path, kind, logger):
+        """``kind`` names the owner (``slider_sim``, ``position_controller``)."""
+        self.path, self.kind, self.logger = path, kind, logger
+        self.saves = 0
+        self.refused = ""
+
+    def load(self, check=None):
+        """The saved fields (a dict), or None. ``check(data)`` returns a reason or None."""
+        import yaml
+        if not self.path or not os.path.exists(self.path):
+            return None
+        try:
+            with open(self.path, encoding="utf-8") as handle:
+                data = yaml.safe_load(handle)
+            if not isinstance(data, dict) or data.get("format") != self.FORMAT:
+                raise ValueError("not a state file of inertial_slider_ros")
+            if data.get("kind") != self.kind:
+                raise ValueError(f"a state file of {data.get('kind')!r}, not {self.kind}")
+            reason = check(data) if check else None
+            if reason:
+                raise ValueError(reason)
+        except (OSError, ValueError, TypeError, KeyError, yaml.YAMLError) as exc:
+            self.refused = str(exc).splitlines()[0]
+            self.logger.error(f"state_file {self.path} refused ({self.refused}): starting "
+                              "fresh; the file is kept until the first good save")
+            return None
+        return data
+
+    def save(self, fields):
+        """Write the fields atomically (a temporary file renamed over the old one)."""
+        import yaml
+        if not self.path:
+            return
+        data = {"format": self.FORMAT, "kind": self.kind, "saved_unix_s": time.time(),
+                **fields}
+        folder = os.path.dirname(os.path.abspath(self.path))
+        os.makedirs(folder, exist_ok=True)
+        tmp = f"{self.path}.tmp{os.getpid()}"
+        with open(tmp, "w", encoding="utf-8") as handle:
+            yaml.safe_dump(data, handle, sort_keys=False)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, self.path)
+        self.saves += 1
+        self.refused = ""
+
 
 def replace_timer(node, timer, period, callback):
     """Cancel and destroy ``timer``; return a new one of ``period`` s (a rate changed)."""
@@ -194,8 +371,9 @@ def replace_timer(node, timer, period, callback):
 def publish_status(node, publisher, name, level, message, values):
     """Publish one DiagnosticStatus (values: str -> str) on /diagnostics, stamped now."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    hardware = node.hardware_id() if hasattr(node, "hardware_id") else HARDWARE_ID
     status = DiagnosticStatus(level=level, name=name, message=message,
-                              hardware_id=HARDWARE_ID)
+                              hardware_id=hardware)
     status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
     arr = DiagnosticArray(status=[status])
     arr.header.stamp = node.get_clock().now().to_msg()
@@ -253,21 +431,27 @@ def spin_node(node_factory, args=None):
                 for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
-        node = node_factory()
+        try:
+            node = node_factory()
+        except (ValueError, ParameterException) as exc:
+            # a bad parameter or config at start-up: one line, non-zero exit
+            print(f"error: {exc}", flush=True)
+            return 2
         executor = make_executor()
         executor.add_node(node)
         while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, ParameterException) as exc:
-        # a bad parameter or config at start-up: one line, non-zero exit
-        print(f"error: {exc}", flush=True)
-        return 2
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         if node is not None:
+            if hasattr(node, "on_shutdown"):
+                try:
+                    node.on_shutdown()
+                except Exception as exc:  # noqa: BLE001 - shut down whatever happens
+                    print(f"error while saving state at shutdown: {exc}", flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

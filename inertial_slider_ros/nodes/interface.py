@@ -29,6 +29,7 @@ TOPIC_TARGET = "slider/target"                # Float64: a closed-loop target (m
 TOPIC_CONTROLLER_STEPS = "position_controller/steps"         # Int64: open-loop steps
 TOPIC_CONTROLLER_STATE = "position_controller/state"         # String, latched
 TOPIC_ACTIVE_TARGET = "position_controller/active_target"    # Float64, latched
+TOPIC_INPUT_REFUSED = "slider/input_refused"  # String: "<node>: <reason>" of a refused driver
 SERVICE_RESET = "slider/reset"                # std_srvs/Trigger
 SERVICE_CANCEL = "position_controller/cancel"  # std_srvs/Trigger
 

@@ -17,6 +17,8 @@ translates (names and layouts: :mod:`inertial_slider_ros.nodes.interface`).
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import math
+
 from std_msgs.msg import Float64, Float64MultiArray, Int64, String
 from std_srvs.srv import Trigger
 
@@ -24,9 +26,9 @@ from ..control.controller import ControllerSettings, PositionController
 from ..physics.config import load_config
 from ..physics.waveforms import SHAPES
 from . import interface as api
-from .common import (ParameterNode, ParameterSpec, Throttle, accepted_values, declare_all,
-                     declare_config_file, publish_status, replace_timer, spin_node,
-                     validate_updates)
+from .common import (ParameterNode, ParameterSpec, RecentEvents, StateFile, Throttle,
+                     accepted_values, declare_all, declare_config_file, publish_status,
+                     replace_timer, spin_node, validate_updates)
 
 #: Samples per published stream message (50 ms at 250 kHz).
 CHUNK_SAMPLES = 12500
@@ -67,6 +69,13 @@ def parameter_specs(defaults):
         "sample_rate": ParameterSpec(api.DEFAULT_SAMPLE_RATE, "stream rate (Hz), shared with "
                                      "slider_sim", 1e3, 1e7, read_only=True),
         "diagnostics_rate": ParameterSpec(2.0, "/diagnostics rate (Hz)", 0.1, 100.0),
+        "diagnostics_window": ParameterSpec(10.0, "/diagnostics levels report what happened "
+                                            "in the last this many seconds", 0.5, 3600.0),
+        "state_file": ParameterSpec("", "where the target and the learnt step and gain are "
+                                    "kept across restarts (YAML); empty: none",
+                                    read_only=True),
+        "state_save_period": ParameterSpec(1.0, "how often the state file is written (wall "
+                                           "s)", 0.05, 3600.0),
     }
 
 
@@ -88,7 +97,13 @@ class PositionControllerNode(ParameterNode):
             **{k: self.values[k] for k in SETTING_NAMES if k in self.values}))
         self.throttle = Throttle(1.0)
         self.rejected_monitor = 0              # malformed slider/monitor messages
+        self.refused_by_sim = 0                # bursts slider_sim refused (another driver)
         self.latest = None                     # (plant time s, position m)
+        self.recent = RecentEvents(self.values["diagnostics_window"])
+        self.state_file = StateFile(self.values["state_file"], "position_controller",
+                                    self.get_logger())
+        self.resume_target = None              # a saved move to resume at the first monitor
+        self._restore_state()
         self.pub_stream = self.create_publisher(Float64MultiArray, api.TOPIC_WAVEFORM,
                                                 api.COMMAND_QOS)
         self.pub_state = self.create_publisher(String, api.TOPIC_CONTROLLER_STATE,
@@ -102,16 +117,67 @@ class PositionControllerNode(ParameterNode):
         self.create_subscription(Int64, api.TOPIC_CONTROLLER_STEPS, self.on_steps,
                                  api.COMMAND_QOS)
         self.create_service(Trigger, api.SERVICE_CANCEL, self.on_cancel)
+        self.create_subscription(String, api.TOPIC_INPUT_REFUSED, self.on_refused, 10)
         self.add_on_set_parameters_callback(self.check_parameters)
         self.add_post_set_parameters_callback(self.apply_parameters)
         self.diag_timer = self.create_timer(1.0 / self.values["diagnostics_rate"],
                                             self.on_diagnostics)
+        self.save_timer = (self.create_timer(self.values["state_save_period"],
+                                             self.save_state)
+                           if self.values["state_file"] else None)
         self._published_state = None
         self._publish_state()
         self.get_logger().info(
             f"ready: {defaults.shape} steps at {self.values['step_frequency']:.4g} Hz, "
             f"{self.values['amplitude']:g} V; tolerance {self.values['tolerance']:g} m; "
             f"travel [{self.values['travel_min']:g}, {self.values['travel_max']:g}] m")
+
+    # -- state across restarts --------------------------------------------------------------
+    @staticmethod
+    def _state_fits(data):
+        for key in ("target_m", "step_estimate_m", "gain_estimate_m_per_V"):
+            value = data.get(key)
+            if value is not None and not (isinstance(value, (int, float))
+                                          and math.isfinite(value)):
+                return f"{key} = {value!r} is not a finite number or null"
+        return None
+
+    def _restore_state(self):
+        data = self.state_file.load(self._state_fits)
+        if data is None:
+            return
+        self.ctrl.step_estimate = data.get("step_estimate_m")
+        gain = data.get("gain_estimate_m_per_V")
+        if gain is not None and self.ctrl.settings.stroke_per_volt * gain > 0:
+            self.ctrl.gain_estimate = gain
+        target = data.get("target_m")
+        if target is not None and not self.ctrl.check_target(target):
+            self.resume_target = float(target)
+        self.get_logger().info(
+            f"state restored from {self.state_file.path}: target "
+            f"{'none' if self.resume_target is None else f'{self.resume_target:.9g} m'}, "
+            f"step {self.ctrl.step_estimate}, gain {self.ctrl.gain_estimate}")
+
+    def save_state(self):
+        """Write the target and the learnt step and gain to the state file (atomically)."""
+        move = self.ctrl.move
+        active = move is not None and self.ctrl.state in ("stepping", "fine", "on_target")
+        target = move.target if active else self.resume_target
+        self.state_file.save({"target_m": target, "state": self.ctrl.state,
+                              "step_estimate_m": self.ctrl.step_estimate,
+                              "gain_estimate_m_per_V": self.ctrl.gain_estimate})
+
+    def on_shutdown(self):
+        """Save the state one last time (spin_node calls this before destroying the node)."""
+        if self.values["state_file"]:
+            self.save_state()
+
+    def on_refused(self, msg):
+        """slider_sim refused this node's bursts (another driver holds the axis): log it."""
+        name, _, reason = msg.data.partition(": ")
+        if name == self.get_fully_qualified_name():
+            self.refused_by_sim += 1
+            self.get_logger().warning(f"slider_sim refuses this controller's bursts: {reason}")
 
     # -- inputs ---------------------------------------------------------------------------
     def on_monitor(self, msg):
@@ -126,6 +192,11 @@ class PositionControllerNode(ParameterNode):
             self.ctrl.observe_voltage(float(t), float(volts))
         stamp, x = float(rows[-1, api.M_STAMP]), float(rows[-1, api.M_SLIDER])
         self.latest = (stamp, x)
+        if self.resume_target is not None:
+            target, self.resume_target = self.resume_target, None
+            if not self.ctrl.set_target(target, stamp, x):
+                self.get_logger().info(f"resuming the saved move to {target:.9g} m")
+                self.pub_target.publish(Float64(data=target))
         move = self.ctrl.move
         seen = len(move.history) if move is not None else 0
         self._send(self.ctrl.update(stamp, x))
@@ -215,6 +286,11 @@ class PositionControllerNode(ParameterNode):
             self.diag_timer = replace_timer(self, self.diag_timer,
                                             1.0 / accepted["diagnostics_rate"],
                                             self.on_diagnostics)
+        if "diagnostics_window" in accepted:
+            self.recent.window = accepted["diagnostics_window"]
+        if "state_save_period" in accepted and self.save_timer is not None:
+            self.save_timer = replace_timer(self, self.save_timer,
+                                            accepted["state_save_period"], self.save_state)
 
     def on_diagnostics(self):
         """State, target, error, steps, settling time, refusals."""
@@ -222,11 +298,24 @@ class PositionControllerNode(ParameterNode):
         values["rejected_parameters"] = str(self.rejected_params)
         values["rejected_monitor_messages"] = str(self.rejected_monitor)
         values["measured_position_m"] = "" if self.latest is None else f"{self.latest[1]:.9e}"
+        values["refused_by_slider_sim"] = str(self.refused_by_sim)
+        values["callback_errors"] = str(self.callback_errors)
+        values["last_callback_error"] = self.last_callback_error
+        values["state_file_saves"] = str(self.state_file.saves)
+        values["state_file_refused"] = self.state_file.refused
+        recent = self.recent.changed(self.get_clock().now().nanoseconds * 1e-9, {
+            "targets": self.ctrl.refused, "parameters": self.rejected_params,
+            "monitor": self.rejected_monitor, "slider_sim": self.refused_by_sim,
+            "errors": self.callback_errors})
+        window = f"in the last {self.recent.window:g} s"
         state = self.ctrl.state
         if state == "failed":
             level, message = DiagnosticStatus.ERROR, f"move failed: {self.ctrl.move.reason}"
-        elif self.ctrl.refused or self.rejected_params:
-            level, message = DiagnosticStatus.WARN, f"{state}; inputs refused"
+        elif "errors" in recent:
+            level, message = DiagnosticStatus.ERROR, f"{state}; callback errors {window}"
+        elif recent:
+            level = DiagnosticStatus.WARN
+            message = f"{state}; refused {window}: " + ", ".join(sorted(recent))
         else:
             level, message = DiagnosticStatus.OK, state
         publish_status(self, self.pub_diag, "position_controller: move", level, message, values)

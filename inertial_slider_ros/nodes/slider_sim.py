@@ -12,6 +12,7 @@ plant); this node only keeps the rig in lock-step with the clock and translates 
 """
 
 import math
+import os
 import sys
 import time
 
@@ -20,15 +21,16 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from ..physics.config import DEFAULT_MAX_VOLTAGE, default_config_path, load_config
 from ..physics.drive import COUNT_NAMES
 from ..physics.rig import R_F, R_V, R_VA, R_VS, R_XA, R_XS, Rig
 from . import interface as api
-from .common import (ParameterNode, ParameterSpec, Throttle, accepted_values, declare_all,
-                     publish_status, replace_timer, spin_node, validate_updates)
+from .common import (ParameterNode, ParameterSpec, RecentEvents, StateFile, Throttle,
+                     accepted_values, declare_all, publish_status, replace_timer, spin_node,
+                     validate_updates)
 from .interface import DEFAULT_SAMPLE_RATE
 
 
@@ -47,8 +49,21 @@ def parameter_specs():
                                      "together", 1.0, 20000.0),
         "latency": ParameterSpec(20e-3, "jitter buffer: delay before a new stream burst "
                                  "plays (s)", 0.0, 1.0),
-        "underrun": ParameterSpec("hold", "what the amplifier outputs when the stream runs "
-                                  "dry", choices=("hold", "zero")),
+        "underrun": ParameterSpec("hold", "when the stream runs dry: hold the last value, "
+                                  "output zero, or wait (lock-step: plant time waits for "
+                                  "the stream, up to wait_timeout)",
+                                  choices=("hold", "zero", "wait")),
+        "wait_timeout": ParameterSpec(1.0, "underrun 'wait': wall seconds to wait for a late "
+                                      "stream before holding the last value", 0.0, 60.0),
+        "driver_hold": ParameterSpec(1.0, "a stream source keeps the amplifier this long "
+                                     "(wall s) after its last chunk; other sources are "
+                                     "refused meanwhile", 0.0, 60.0),
+        "diagnostics_window": ParameterSpec(10.0, "/diagnostics levels report what happened "
+                                            "in the last this many seconds", 0.5, 3600.0),
+        "state_file": ParameterSpec("", "where the plant state is kept across restarts "
+                                    "(YAML); empty: none", read_only=True),
+        "state_save_period": ParameterSpec(1.0, "how often the state file is written (wall "
+                                           "s)", 0.05, 3600.0),
         "slew_rate": ParameterSpec(1e8, "amplifier slew rate for set-points (V/s)", 1.0,
                                    1e12),
         "max_voltage": ParameterSpec(-1.0, "plate voltage limit (V); beyond it commands are "
@@ -78,12 +93,20 @@ class SliderSim(ParameterNode):
         max_v = self.values["max_voltage"]
         if max_v < 0:
             max_v = self.config.max_voltage or DEFAULT_MAX_VOLTAGE
+        underrun = "hold" if self.values["underrun"] == "wait" else self.values["underrun"]
         self.rig = Rig(self.config, self.values["sample_rate"], max_v,
-                       self.values["slew_rate"], self.values["latency"],
-                       self.values["underrun"])
+                       self.values["slew_rate"], self.values["latency"], underrun)
         self.sim, self.source = self.rig.sim, self.rig.source
         self.throttle = Throttle(1.0)
         self.late_updates = 0
+        self.waits = 0                           # updates that waited for the stream
+        self.waiting_since = None
+        self.refused_drivers = 0                 # chunks and set-points of a second source
+        self.driver = None                       # [node name, wall time of its last chunk]
+        self._names = {}                         # publisher gid -> node name
+        self.recent = RecentEvents(self.values["diagnostics_window"])
+        self.state_file = StateFile(self.values["state_file"], "slider_sim", self.get_logger())
+        self._restore_state()
         self.pub_state = self.create_publisher(JointState, api.TOPIC_JOINT_STATES,
                                                api.STATE_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, api.TOPIC_DIAGNOSTICS, 10)
@@ -93,6 +116,7 @@ class SliderSim(ParameterNode):
                                                   api.STATE_QOS)
                             if self.values["publish_monitor"] else None)
         self.end_stop_seen = 0                   # end-stop contacts counted at diagnostics
+        self.pub_refused = self.create_publisher(String, api.TOPIC_INPUT_REFUSED, 10)
         self.create_subscription(Float64MultiArray, api.TOPIC_WAVEFORM, self.on_waveform,
                                  api.COMMAND_QOS)
         self.create_subscription(Float64, api.TOPIC_VOLTAGE, self.on_setpoint,
@@ -104,6 +128,9 @@ class SliderSim(ParameterNode):
         self.timer = self.create_timer(self._tick_period(), self.on_tick)
         self.diag_timer = self.create_timer(1.0 / self.values["diagnostics_rate"],
                                             self.on_diagnostics)
+        self.save_timer = (self.create_timer(self.values["state_save_period"],
+                                             self.save_state)
+                           if self.values["state_file"] else None)
         self.get_logger().info(
             f"simulating {self.values['config_file']} ({self.config.actuator['model']} plant, "
             f"{self.config.friction.model} friction), stream at "
@@ -132,8 +159,46 @@ class SliderSim(ParameterNode):
             self.get_logger().warning(f"refused {kind}: {reason} (counted in /diagnostics; "
                                       "further ones logged at most once a second)")
 
-    def on_waveform(self, msg):
-        """Queue a chunk of the stream; refuse malformed ones."""
+    # -- one driver at a time -------------------------------------------------------------
+    def _source(self, topic, gid):
+        """The node that published a message (its name, or its gid while unknown)."""
+        if gid is None:
+            return None
+        if gid not in self._names:
+            for info in self.get_publishers_info_by_topic(topic):
+                ns = info.node_namespace.rstrip("/")
+                self._names[bytes(info.endpoint_gid)] = f"{ns}/{info.node_name}"
+        return self._names.get(gid, f"publisher {gid.hex()[:12]}")
+
+    def _foreign(self, source):
+        """The name of the driver that holds the amplifier, if it is not ``source``."""
+        d = self.driver
+        if d is None or source is None or d[0] == source:
+            return None
+        if time.monotonic() - d[1] > self.values["driver_hold"] and (
+                self.source.mode != "stream" or self.source.playable_samples == 0):
+            return None                 # its burst is over and it has been quiet
+        return d[0]
+
+    def _refuse_driver(self, source, kind, owner):
+        self.refused_drivers += 1
+        reason = f"{kind} from {source} refused: {owner} is driving this axis"
+        if self.throttle.ready(f"driver {source}"):
+            self.get_logger().warning(f"{reason} (counted in /diagnostics)")
+            self.pub_refused.publish(String(data=f"{source}: {reason}"))
+
+    @staticmethod
+    def _gid(info):
+        gid = info.get("publisher_gid") if isinstance(info, dict) else None
+        return bytes(gid["data"]) if gid and gid.get("data") is not None else None
+
+    def on_waveform(self, msg, info):
+        """Queue a chunk of the stream; refuse malformed ones and a second driver's."""
+        source = self._source(api.TOPIC_WAVEFORM, self._gid(info))
+        owner = self._foreign(source)
+        if owner:
+            self._refuse_driver(source, "waveform chunk", owner)
+            return
         try:
             samples, final = api.decode_chunk(msg)
         except ValueError as exc:
@@ -143,21 +208,65 @@ class SliderSim(ParameterNode):
         reason = self.source.push_chunk(samples, final=final)
         if reason:
             self._refused("waveform chunk", reason)
+        if source is not None:
+            if self.driver is None or self.driver[0] != source:
+                self.driver = [source, 0.0]
+                self.get_logger().info(f"the stream of {source} drives the axis")
+            self.driver[1] = time.monotonic()
 
-    def on_setpoint(self, msg):
-        """Hold a voltage set-point."""
+    def on_setpoint(self, msg, info):
+        """Hold a voltage set-point (refused while another source's stream plays)."""
+        source = self._source(api.TOPIC_VOLTAGE, self._gid(info))
+        owner = self._foreign(source)
+        if owner:
+            self._refuse_driver(source, "voltage set-point", owner)
+            return
         reason = self.source.set_setpoint(msg.data)
+        self.driver = None
         if reason:
             self._refused("voltage set-point", reason)
 
     def on_reset(self, request, response):
-        """Put the plant back at rest at zero."""
+        """Put the plant back at rest at zero; the diagnostics' counters start again."""
         self.rig.reset()
+        self.source.clear_counts()
+        self.late_updates = self.waits = self.refused_drivers = 0
+        self.recent.clear()
         self._restart_clock()
         response.success = True
         response.message = "plant at rest at zero"
         self.get_logger().info("reset: plant at rest at zero")
         return response
+
+    # -- state across restarts --------------------------------------------------------------
+    def _state_fits(self, data):
+        """Load the saved state into the rig; the reason if it does not fit (rig reset)."""
+        here = os.path.abspath(self.values["config_file"])
+        if data.get("config_file") != here:
+            return f"it was saved for {data.get('config_file')!r}, this node simulates {here!r}"
+        try:
+            self.rig.import_state(data["rig"])
+        except (KeyError, TypeError, ValueError) as exc:
+            self.rig.reset()
+            return f"its plant state does not fit: {exc}"
+        return None
+
+    def _restore_state(self):
+        if self.state_file.load(self._state_fits) is not None:
+            self.get_logger().info(f"state restored from {self.state_file.path}: slider at "
+                                   f"{self.sim.snapshot()['x_s']:.9g} m, plate at "
+                                   f"{self.source.output:.3f} V")
+
+    def save_state(self):
+        """Write the plant state and position to the state file (atomically)."""
+        snap = self.sim.snapshot()
+        self.state_file.save({"config_file": os.path.abspath(self.values["config_file"]),
+                              "slider_position_m": snap["x_s"], "rig": self.rig.export_state()})
+
+    def on_shutdown(self):
+        """Save the state one last time (spin_node calls this before destroying the node)."""
+        if self.values["state_file"]:
+            self.save_state()
 
     def check_parameters(self, params):
         """On-set: what the descriptors cannot check (rclpy checked type and range)."""
@@ -183,6 +292,13 @@ class SliderSim(ParameterNode):
             self.diag_timer = replace_timer(self, self.diag_timer,
                                             1.0 / accepted["diagnostics_rate"],
                                             self.on_diagnostics)
+        if "diagnostics_window" in accepted:
+            self.recent.window = accepted["diagnostics_window"]
+        if "underrun" in accepted:
+            src.underrun = "hold" if accepted["underrun"] == "wait" else accepted["underrun"]
+        if "state_save_period" in accepted and self.save_timer is not None:
+            self.save_timer = replace_timer(self, self.save_timer,
+                                            accepted["state_save_period"], self.save_state)
 
     def _tick_period(self):
         return 1.0 / min(self.values["publish_rate"], self.values["update_rate"])
@@ -193,7 +309,10 @@ class SliderSim(ParameterNode):
         rate = self.values["publish_rate"]
         target = (self._wall() - self.wall0) * self.values["time_scale"]
         due = int(math.floor(target * rate)) - self.next_publish + 1
+        if due > 0 and self.values["underrun"] == "wait":
+            due = self._playable_instants(due, rate, fs)
         if due <= 0:
+            self._publish_clock()
             return
         if due > 50:
             # far behind (a stalled process): resynchronise rather than run away
@@ -216,6 +335,35 @@ class SliderSim(ParameterNode):
                                        rows[:, R_XS], rows[:, R_XA]])
             self.pub_monitor.publish(api.encode_monitor(monitor))
         self.next_publish += due
+        self._publish_clock()
+
+    def _playable_instants(self, due, rate, fs):
+        """Lock-step: of the due instants, those the stream's samples reach.
+
+        While the stream is late the plant clock waits (up to wait_timeout wall seconds,
+        then the amplifier holds its last value and the gap counts as an underrun).
+        """
+        playable = self.source.playable_samples
+        if not math.isfinite(playable):
+            self.waiting_since = None
+            return due
+        instants = self.next_publish + np.arange(due)
+        reach = np.rint(instants / rate * fs).astype(np.int64) - self.rig.samples_done
+        ok = int(np.count_nonzero(reach <= playable))
+        if ok >= due:
+            self.waiting_since = None
+            return due
+        now = time.monotonic()
+        if self.waiting_since is None:
+            self.waiting_since = now
+            self.waits += 1
+        if now - self.waiting_since > self.values["wait_timeout"]:
+            return due                 # the stream has stopped: hold, count the underrun
+        # pause the plant clock at the last instant the samples reach
+        self.wall0 = self._wall() - (self.next_publish + ok) / rate / self.values["time_scale"]
+        return ok
+
+    def _publish_clock(self):
         if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=self._stamp(self.plant_time())))
 
@@ -237,6 +385,13 @@ class SliderSim(ParameterNode):
             "real_time_factor": f"{self.rtf:.4f}",
             "plant_time_s": f"{plant:.6f}",
             "late_updates": str(self.late_updates),
+            "stream_waits": str(self.waits),
+            "driver": self.driver[0] if self.driver else "",
+            "refused_driver_inputs": str(self.refused_drivers),
+            "callback_errors": str(self.callback_errors),
+            "last_callback_error": self.last_callback_error,
+            "state_file_saves": str(self.state_file.saves),
+            "state_file_refused": self.state_file.refused,
             "state": "stick" if snap["stuck"] else "slip",
             "slider_position_m": f"{snap['x_s']:.6e}",
             "voltage_V": f"{self.source.output:.3f}",
@@ -257,14 +412,25 @@ class SliderSim(ParameterNode):
         self.end_stop_seen = hits
         values["end_stop_contact_steps"] = str(hits)
         values["travel_m"] = f"{self.config.travel:g}"
+        recent = set(self.recent.changed(wall, {
+            "rejected": rejected, "clipped": counts["clipped_samples"],
+            "underruns": counts["underruns"], "drivers": self.refused_drivers,
+            "errors": self.callback_errors, "parameters": self.rejected_params}))
+        window = f"in the last {self.recent.window:g} s"
         level = DiagnosticStatus.OK
         message = "running"
-        if abs(self.rtf - self.values["time_scale"]) > 0.05 * self.values["time_scale"]:
-            level, message = DiagnosticStatus.WARN, "plant time does not keep pace"
+        if "errors" in recent:
+            level, message = DiagnosticStatus.ERROR, f"callback errors {window}"
+        elif abs(self.rtf - self.values["time_scale"]) > 0.05 * self.values["time_scale"]:
+            level = DiagnosticStatus.WARN
+            message = (f"plant time runs at {self.rtf:.3g} x wall time, not "
+                       f"{self.values['time_scale']:g}: the machine is too slow or the "
+                       "stream is late")
         elif values["end_stop"] != "none":
             level, message = DiagnosticStatus.WARN, f"slider at the {values['end_stop']} end stop"
-        elif rejected or counts["clipped_samples"] or counts["underruns"]:
-            level, message = DiagnosticStatus.WARN, "inputs refused, clipped or late"
+        elif recent & {"rejected", "clipped", "underruns", "drivers", "parameters"}:
+            level = DiagnosticStatus.WARN
+            message = f"inputs refused, clipped or late {window}: " + ", ".join(sorted(recent))
         publish_status(self, self.pub_diag, "slider_sim: plant", level, message, values)
 
 

@@ -1,7 +1,9 @@
 """``waveform_generator``: streams the paper's drives to ``piezo/voltage_waveform``.
 
 Samples at ``sample_rate`` (shared with slider_sim), in chunks, kept ``lead_time`` ahead
-of the clock so that the simulator's jitter buffer never runs dry. Continuous by default;
+of the clock so that the simulator's jitter buffer never runs dry: the steady wall clock,
+or with ``use_sim_time`` the ROS clock, which follows slider_sim's /clock (plant time, at
+any ``time_scale``). Continuous by default;
 a message on ``waveform/steps`` (std_msgs/Int64) runs that many periods, the sign giving
 the direction, then the stream stops (its last chunk marked as the end of the burst, so
 the simulator holds 0 V without counting an underrun). In a stick-slip driver's terms:
@@ -15,7 +17,7 @@ import math
 import sys
 import time
 
-from std_msgs.msg import Float64MultiArray, Int64
+from std_msgs.msg import Float64MultiArray, Int64, String
 
 from ..physics.config import load_config
 from ..physics.waveforms import SHAPES, PeriodStream, Waveform, vendor_waveform
@@ -67,10 +69,13 @@ class WaveformGenerator(ParameterNode):
         self.pub = self.create_publisher(Float64MultiArray, api.TOPIC_WAVEFORM,
                                          api.COMMAND_QOS)
         self.create_subscription(Int64, api.TOPIC_STEPS, self.on_steps, api.COMMAND_QOS)
+        self.create_subscription(String, api.TOPIC_INPUT_REFUSED, self.on_refused, 10)
+        self.refused_by_sim = 0
         self.add_on_set_parameters_callback(self.check_parameters)
         self.add_post_set_parameters_callback(self.apply_parameters)
         self.sent = 0                  # samples published since the stream (re)started
-        self.wall0 = None
+        self.wall0 = None              # clock reading at the stream's (re)start
+        self.last_now = None
         self.timer = self.create_timer(self.values["chunk_time"], self.on_timer)
         self.get_logger().info(f"{self.waveform.shape} drive, {self.waveform.amplitude:g} V, "
                                f"{'continuous' if self.values['continuous'] else 'on demand'}")
@@ -125,9 +130,32 @@ class WaveformGenerator(ParameterNode):
             return self.waveform
         return self._waveform_from(self.values, direction * self.values["direction"])
 
+    def on_refused(self, msg):
+        """slider_sim refused a driver's input: say so if it was this node's."""
+        name, _, reason = msg.data.partition(": ")
+        if name == self.get_fully_qualified_name():
+            self.refused_by_sim += 1
+            self.get_logger().warning(f"slider_sim refuses this stream: {reason}")
+
+    def _now(self):
+        """Seconds on the clock the stream keeps pace with (None before the first /clock).
+
+        /clock under use_sim_time (plant time when slider_sim publishes it), else the
+        steady wall clock.
+        """
+        if self.get_parameter("use_sim_time").value:
+            ns = self.get_clock().now().nanoseconds
+            return ns * 1e-9 if ns > 0 else None      # no /clock yet
+        return time.monotonic()
+
     def on_timer(self):
         """Publish chunks until the stream is lead_time ahead of the clock."""
-        now = time.monotonic()
+        now = self._now()
+        if now is None:
+            return
+        if self.last_now is not None and now < self.last_now - 1e-3:
+            self.wall0 = None           # the clock went back (a reset): start afresh
+        self.last_now = now
         fs = self.values["sample_rate"]
         if self.wall0 is None:
             if self.pub.get_subscription_count() == 0:

@@ -63,6 +63,17 @@ class VoltageSource:
         self._holding = False       # the buffer ran dry and the last value is held
         self._held_run = 0          # samples held in the current dry spell
 
+    def clear_counts(self):
+        """Set every event counter back to zero."""
+        self.counts = dict.fromkeys(COUNT_NAMES, 0)
+
+    @property
+    def playable_samples(self) -> float:
+        """Samples that can play without running dry: all (inf) outside a stream burst."""
+        if self.mode != "stream":
+            return math.inf
+        return self._wait + self._buffered
+
     @property
     def buffered_seconds(self) -> float:
         """Stream samples waiting, in seconds."""

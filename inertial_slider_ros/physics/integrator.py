@@ -794,6 +794,33 @@ class Simulator:
         self.state = np.array([start[name] for name in STATE_FIELDS])
         self.counters[:] = 0
 
+    def export_state(self) -> dict:
+        """The integration state as plain numbers (to save it and resume later)."""
+        st = self.state
+        return {"y": [float(v) for v in self.y], "z": float(st[S_Z]), "F": float(st[S_F]),
+                "delta": float(st[S_DELTA]), "mode": int(st[S_MODE])}
+
+    def import_state(self, saved):
+        """Resume from :meth:`export_state`'s numbers (plant time starts again at 0).
+
+        Raises ValueError with the reason if they do not fit this plant and friction law.
+        """
+        y = np.asarray(saved["y"], dtype=float)
+        if y.shape != self.y.shape:
+            raise ValueError(f"state has {y.size} plant coordinates, this plant "
+                             f"{self.y.size}")
+        values = np.array([saved["z"], saved["F"], saved["delta"], saved["mode"]], dtype=float)
+        if not (np.all(np.isfinite(y)) and np.all(np.isfinite(values))):
+            raise ValueError("state holds NaN or inf")
+        mode = int(saved["mode"])
+        smooth = self.params[P_MODEL] == LUGRE
+        if (mode == MODE_SMOOTH) != smooth or mode not in (-1, MODE_STICK, 1, MODE_SMOOTH):
+            raise ValueError(f"mode {mode} does not fit the {self.friction.model} law")
+        self.reset()
+        self.y[:] = y
+        self.state[S_Z], self.state[S_F], self.state[S_DELTA] = values[:3]
+        self.state[S_MODE] = mode
+
     def counter(self, name) -> int:
         """One of the kernel's :data:`COUNTERS` since the last reset."""
         return int(self.counters[COUNTERS.index(name)])

@@ -86,6 +86,23 @@ class Rig:
         self.source.reset()
         self.samples_done = 0
 
+    def export_state(self) -> dict:
+        """Plant state and plate voltage as plain numbers (see :meth:`import_state`)."""
+        return {"plant": self.sim.export_state(), "voltage_V": float(self.source.output)}
+
+    def import_state(self, saved):
+        """Resume a saved state: the plant where it was, the plate voltage held.
+
+        Plant time starts again at zero. ValueError if the state does not fit this rig.
+        """
+        volts = float(saved["voltage_V"])
+        if not (math.isfinite(volts) and abs(volts) <= self.source.max_voltage):
+            raise ValueError(f"voltage_V {volts!r} is not a finite voltage within "
+                             f"+-{self.source.max_voltage:g} V")
+        self.reset()
+        self.sim.import_state(saved["plant"])
+        self.source.output = self.source.setpoint = volts
+
     def state_row(self) -> np.ndarray:
         """The present state as one row of :data:`RIG_COLUMNS`."""
         snap = self.sim.snapshot()
@@ -130,8 +147,3 @@ class Rig:
         """Sample indices nearest to plant times (s since the last reset)."""
         return np.rint(np.asarray(times, dtype=float) * self.source.sample_rate).astype(
             np.int64)
-
-
-def samples_for(seconds, sample_rate=DEFAULT_SAMPLE_RATE) -> int:
-    """Whole samples in ``seconds`` at ``sample_rate`` (at least one)."""
-    return max(1, int(math.floor(seconds * sample_rate + 0.5)))
