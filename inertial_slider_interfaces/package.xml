@@ -1,0 +1,25 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>inertial_slider_interfaces</name>
+  <version>0.1.0</version>
+  <description>Messages, service and action of the inertial_slider_ros simulator: the drive's
+    sample stream (VoltageChunk), parametric drive commands (DriveCommand), the device
+    description (DeviceInfo) and closed-loop moves (MoveTo).</description>
+  <maintainer email="dev@inertial-slider.invalid">inertial_slider_ros developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <buildtool_depend>ament_cmake</buildtool_depend>
+  <buildtool_depend>rosidl_default_generators</buildtool_depend>
+
+  <depend>std_msgs</depend>
+  <depend>action_msgs</depend>
+
+  <exec_depend>rosidl_default_runtime</exec_depend>
+
+  <member_of_group>rosidl_interface_packages</member_of_group>
+
+  <export>
+    <build_type>ament_cmake</build_type>
+  </export>
+</package>
