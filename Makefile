@@ -6,10 +6,13 @@ STAMP := $(VENV)/.installed-stamp
 
 .PHONY: demo test bench docs plant clean
 
-$(STAMP): setup.py setup.cfg package.xml
+IFACE := inertial_slider_interfaces
+$(STAMP): setup.py setup.cfg package.xml tools/build_interfaces.py $(IFACE)/package.xml \
+		$(IFACE)/CMakeLists.txt $(wildcard $(IFACE)/msg/*.msg $(IFACE)/srv/*.srv $(IFACE)/action/*.action)
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[ros,fem,test]'
+	$(PY) -m pip install --quiet -e '.[ros,interfaces,fem,test]'
+	$(PY) tools/build_interfaces.py
 	touch $(STAMP)
 
 demo: $(STAMP)

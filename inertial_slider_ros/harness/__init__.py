@@ -1,0 +1,1 @@
+"""Processes and recorders shared by the demo, the benchmarks and the tests."""
