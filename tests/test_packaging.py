@@ -10,6 +10,7 @@ import pytest
 from conftest import ROOT
 
 PKG = "inertial_slider_ros"
+IFACE = "inertial_slider_interfaces"
 
 
 def _sources():
@@ -20,8 +21,26 @@ def _sources():
     return [f for f in listed.stdout.splitlines() if os.path.exists(os.path.join(ROOT, f))]
 
 
+def _rosidl_prefixes():
+    """Prefixes that provide the rosidl generators: a sourced ROS 2, else this venv's."""
+    sourced = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)
+               if p and os.path.isdir(os.path.join(p, "share", "rosidl_default_generators"))]
+    if sourced:
+        return []           # the environment already names them
+    if os.path.isdir(os.path.join(sys.prefix, "share", "rosidl_default_generators")):
+        return [sys.prefix]  # the PyPI wheels (pip install .[interfaces]), set up by make
+    return None
+
+
 @pytest.fixture(scope="module")
-def workspace(tmp_path_factory):
+def built(tmp_path_factory):
+    """A colcon workspace with the repository as src/inertial_slider_ros, built.
+
+    colcon does not look for packages inside a package's folder, so the interface package
+    (inertial_slider_interfaces/ inside the repository) is named as a second base path.
+    Without a sourced ROS 2 the venv's prefix (where the PyPI wheels put ament_cmake and
+    the rosidl generators) is handed to CMake and ament as a sourced ROS 2 would be.
+    """
     colcon = shutil.which("colcon", path=os.path.dirname(sys.executable)) or \
         shutil.which("colcon")
     if not colcon:
@@ -32,10 +51,25 @@ def workspace(tmp_path_factory):
         dest = src / rel
         dest.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(os.path.join(ROOT, rel), dest)
-    proc = subprocess.run([colcon, "build", "--event-handlers", "console_direct-"],
-                          cwd=ws, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    return ws / "install" / PKG
+    env = dict(os.environ)
+    base_paths = ["src"]
+    prefixes = _rosidl_prefixes()
+    if prefixes is not None:
+        base_paths.append(os.path.join("src", PKG, IFACE))
+        for var in ("AMENT_PREFIX_PATH", "CMAKE_PREFIX_PATH"):
+            env[var] = os.pathsep.join(prefixes + [p for p in [env.get(var)] if p])
+        env["PATH"] = os.pathsep.join([os.path.dirname(sys.executable), env.get("PATH", "")])
+    proc = subprocess.run([colcon, "build", "--base-paths", *base_paths,
+                           "--event-handlers", "console_direct-"],
+                          cwd=ws, env=env, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stdout[-5000:] + proc.stderr[-5000:]
+    return ws, prefixes is not None
+
+
+@pytest.fixture(scope="module")
+def workspace(built):
+    """The install prefix of inertial_slider_ros in the built workspace."""
+    return built[0] / "install" / PKG
 
 
 def test_executables_land_in_lib_package(workspace):
@@ -72,3 +106,30 @@ def test_launch_file_builds_its_description():
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     assert len(module.generate_launch_description().entities) == 3
+
+
+def test_interface_package_builds_beside_it(built):
+    """colcon builds inertial_slider_interfaces too; its Python types import from install/."""
+    ws, with_interfaces = built
+    if not with_interfaces:
+        pytest.skip("no rosidl generators here (pip install .[interfaces] or source ROS 2)")
+    prefix = ws / "install" / IFACE
+    assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / IFACE).exists()
+    for rel in ("action/MoveTo.action", "action/MoveTo.idl", "msg/VoltageChunk.msg",
+                "msg/DriveCommand.msg", "srv/DeviceInfo.srv"):
+        assert (prefix / "share" / IFACE / rel).exists(), rel
+    site = prefix / "lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / \
+        "site-packages"
+    # what `source install/setup.bash` puts in the environment for this package
+    env = dict(os.environ, PYTHONPATH=str(site),
+               AMENT_PREFIX_PATH=os.pathsep.join([str(prefix), sys.prefix]),
+               LD_LIBRARY_PATH=os.pathsep.join([str(prefix / "lib"),
+                                                os.environ.get("LD_LIBRARY_PATH", "")]))
+    env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)
+    code = (f"import {IFACE}.action as a, {IFACE}.msg as m;"
+            "from rclpy.type_support import check_for_type_support as c;"
+            "c(a.MoveTo); c(m.VoltageChunk); c(m.DriveCommand); print(a.__file__)")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().startswith(str(site)), out.stdout
