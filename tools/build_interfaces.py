@@ -43,12 +43,12 @@ class SetupError(Exception):
     """A set-up step failed; the message is the one line shown to the user."""
 
 
-def sourced_ros_prefix(environ=None):
-    """Return the AMENT_PREFIX_PATH entry that provides rosidl_default_generators, or None."""
+def sourced_ros_prefix(venv, environ=None):
+    """Return the AMENT_PREFIX_PATH entry (not ``venv``) that provides rosidl, or None."""
     environ = os.environ if environ is None else environ
     for prefix in environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        if prefix and os.path.isdir(os.path.join(prefix, "share",
-                                                 "rosidl_default_generators")):
+        if prefix and os.path.realpath(prefix) != os.path.realpath(venv) and \
+                os.path.isdir(os.path.join(prefix, "share", "rosidl_default_generators")):
             return prefix
     return None
 
@@ -83,7 +83,7 @@ def patch_exports(prefix, python_include, numpy_include, log=print):
     neither a Python nor a numpy include is an error (the wheels changed: look at it).
     Returns the list of files patched.
     """
-    patched = []
+    patched, mapping = [], {}
     for path in sorted(glob.glob(os.path.join(prefix, "share", "*", "cmake", "*.cmake"))):
         with open(path, encoding="utf-8") as stream:
             text = stream.read()
@@ -110,8 +110,10 @@ def patch_exports(prefix, python_include, numpy_include, log=print):
             with open(path, "w", encoding="utf-8") as stream:
                 stream.write(new)
             patched.append(path)
-            for old, local in dict(changes).items():
-                log(f"patched {os.path.relpath(path, prefix)}: {old} -> {local}")
+            log(f"patched {os.path.relpath(path, prefix)}")
+            mapping.update(changes)
+    for old, local in mapping.items():
+        log(f"  include folder {old} -> {local}")
     return patched
 
 
@@ -233,7 +235,7 @@ def main(argv=None):
     args = parse_args(argv)
     venv = os.path.abspath(args.venv)
     try:
-        ros = sourced_ros_prefix()
+        ros = sourced_ros_prefix(venv)
         if ros:
             print(f"{PACKAGE}: skipped, the sourced ROS 2 at {ros} provides rosidl; "
                   f"build it there with colcon build")
