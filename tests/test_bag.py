@@ -8,6 +8,8 @@ Neither reader uses rclpy or this project's code.
 """
 
 import math
+import os
+import time
 
 import pytest
 import yaml
@@ -17,8 +19,9 @@ pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from inertial_slider_ros.harness.bag import (DELIMITER, BagError, BagWriter,  # noqa: E402
-                                             bag_info, main, message_definition, read_bag)
+from inertial_slider_ros.harness.bag import (DELIMITER, BagError, BagRecorder,  # noqa: E402
+                                             BagWriter, bag_info, main, message_definition,
+                                             read_bag)
 
 JOINTS = "sensor_msgs/msg/JointState"
 DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
@@ -173,3 +176,51 @@ def test_summary_command(bag, capsys):
     out = capsys.readouterr().out
     assert f"/slider/joint_states  {JOINTS}  {N_STATES} messages" in out
     assert f"/diagnostics  {DIAGNOSTICS}  {N_DIAG} messages" in out
+
+
+def test_recorder_stores_live_topics(tmp_path):
+    """BagRecorder's raw subscriptions over DDS keep every message; the reader decodes them."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    os.environ["ROS_DOMAIN_ID"] = str(190 + os.getpid() % 10)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    talker = rclpy.create_node("talker", namespace="/lab", context=context)
+    listener = rclpy.create_node("bag_recorder", namespace="/lab", context=context)
+    try:
+        for node in (talker, listener):
+            executor.add_node(node)
+        path = tmp_path / "live.mcap"
+        with BagWriter(path) as writer:
+            recorder = BagRecorder(listener, writer,
+                                   [("slider/joint_states", JointState, 50),
+                                    ("/diagnostics", DiagnosticArray, 10)])
+            joints = talker.create_publisher(JointState, "slider/joint_states", 50)
+            diags = talker.create_publisher(DiagnosticArray, "/diagnostics", 10)
+            end = time.monotonic() + 10
+            while (joints.get_subscription_count() < 1 or diags.get_subscription_count() < 1) \
+                    and time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.01)
+            for i in range(20):
+                joints.publish(_state(i))
+                if i % 10 == 0:
+                    diags.publish(_diag(i // 10))
+                executor.spin_once(timeout_sec=0.001)
+            expected = {"/lab/slider/joint_states": 20, "/diagnostics": 2}
+            while writer.counts != expected and time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.01)
+            assert writer.counts == expected
+            recorder.destroy()
+        info = bag_info(path)
+        assert info["channels"]["/lab/slider/joint_states"]["count"] == 20
+        topics = read_bag(path)
+        assert [list(m.position) for m in topics["/lab/slider/joint_states"]] == \
+            [list(_state(i).position) for i in range(20)]
+        assert [m.status[0].message for m in topics["/diagnostics"]] == ["update 0", "update 1"]
+    finally:
+        executor.shutdown()
+        talker.destroy_node()
+        listener.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -30,6 +30,7 @@ import json
 import os
 import re
 import sys
+import time
 
 #: rosbag2's delimiter line before each dependency's definition.
 DELIMITER = "=" * 80
@@ -142,8 +143,8 @@ def type_hash(msg_type):
 
 
 def type_name_of(ros_message):
-    """Return 'pkg/msg/Name' of an rclpy message object."""
-    cls = type(ros_message)
+    """Return 'pkg/msg/Name' of an rclpy message object or class."""
+    cls = ros_message if isinstance(ros_message, type) else type(ros_message)
     module = cls.__module__.split(".")
     if len(module) < 2 or module[1] not in ("msg", "srv", "action"):
         raise BagError(f"{cls.__name__} is not a generated ROS 2 message class")
@@ -322,6 +323,47 @@ class BagWriter:
     def __exit__(self, *exc):
         """Close the bag (also after an error, so that what was written stays readable)."""
         self.close()
+
+
+class BagRecorder:
+    """Record live topics into a :class:`BagWriter`, as ``ros2 bag record`` does.
+
+    ``topics`` is a list of ``(topic, message class, QoS profile or depth)``; each gets a
+    raw subscription on ``node`` (the CDR bytes are stored unchanged, nothing is decoded)
+    and each message is logged at its receive time on the system clock (ns since the
+    epoch), rosbag2's log time. Topic names are resolved against the node's namespace.
+    """
+
+    def __init__(self, node, writer, topics):
+        """Subscribe ``node`` to ``topics`` and write what arrives with ``writer``."""
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        self.writer = writer
+        self.node = node
+        self.subscriptions = []
+        for topic, msg_class, qos in topics:
+            profile = qos if isinstance(qos, QoSProfile) else QoSProfile(depth=int(qos))
+            name = node.resolve_topic_name(topic)
+            msg_type = type_name_of(msg_class)
+            writer.add_topic(
+                name, msg_type,
+                reliability=("best_effort" if profile.reliability ==
+                             ReliabilityPolicy.BEST_EFFORT else "reliable"),
+                durability=("transient_local" if profile.durability ==
+                            DurabilityPolicy.TRANSIENT_LOCAL else "volatile"),
+                depth=max(1, profile.depth))
+            self.subscriptions.append(node.create_subscription(
+                msg_class, topic, self._callback(name, msg_type), profile, raw=True))
+
+    def _callback(self, name, msg_type):
+        def record(data):
+            self.writer.write_serialized(name, msg_type, data, time.time_ns())
+        return record
+
+    def destroy(self):
+        """Drop the subscriptions (the writer stays open: close it yourself)."""
+        for subscription in self.subscriptions:
+            self.node.destroy_subscription(subscription)
+        self.subscriptions = []
 
 
 def read_bag(path):
