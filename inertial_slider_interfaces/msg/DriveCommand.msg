@@ -24,6 +24,7 @@ float64 delay_time
 # - towards negative x); 0 stops the drive at the end of the running period.
 int64 periods
 
-# True: repeat periods without end in the direction of the sign of periods (|periods| is
-# ignored) until the next command; false: run |periods| periods, then hold 0 V.
+# True: repeat periods without end, in the direction of the sign of periods (its magnitude
+# is then ignored), until the next command; false: run |periods| periods, then hold 0 V.
+# periods = 0 stops in both cases.
 bool continuous
