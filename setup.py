@@ -34,6 +34,8 @@ setup(
         ('share/' + package_name, ['package.xml']),
         (os.path.join('share', package_name, 'config'), glob('config/*.yaml')),
         (os.path.join('share', package_name, 'launch'), glob('launch/*.py')),
+        (os.path.join('share', package_name, 'urdf'), glob('urdf/*.urdf')),
+        (os.path.join('share', package_name, 'rviz'), glob('rviz/*.rviz')),
     ],
     python_requires='>=3.10',
     install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'numba', 'matplotlib'],
@@ -46,7 +48,9 @@ setup(
                  'ros-ament-pep257',
                  'colcon-core', 'colcon-ros', 'colcon-cmake',
                  # independent readers of the MCAP recordings (tests/test_bag.py)
-                 'mcap-ros2-support', 'rosbags'],
+                 'mcap-ros2-support', 'rosbags',
+                 # an independent reader of the robot description (tests/test_description.py)
+                 'urdf-parser-py'],
     },
     zip_safe=True,
     maintainer='inertial_slider_ros developers',

@@ -12,9 +12,10 @@ from conftest import CONFIG, ROOT
 PAPER = os.path.join(CONFIG, "paper.yaml")
 
 
-def run_cli(*args):
+def run_cli(*args, cwd=ROOT):
+    env = dict(os.environ, PYTHONPATH=ROOT)      # this checkout, from any directory
     return subprocess.run([sys.executable, "-m", "inertial_slider_ros.cli", *args],
-                          capture_output=True, text=True, cwd=ROOT, timeout=600)
+                          capture_output=True, text=True, cwd=cwd, timeout=600, env=env)
 
 
 def test_simulate_json_contract():
@@ -62,10 +63,11 @@ def test_bad_cycles():
 
 def test_fem_json_contract_and_vtk(tmp_path):
     """inertial-slider fem on the coarse mesh: the contract's JSON keys, a plant file the
-    core reads, and the VTK file for ParaView."""
-    plant = tmp_path / "plant.yaml"
-    proc = run_cli("fem", "--mesh", "coarse", "--json", "--output", str(plant),
-                   "--vtk", str(tmp_path / "vtk"))
+    core reads (written to the current directory, never inside the package), and the VTK
+    file for ParaView."""
+    plant = tmp_path / "plant_fem.yaml"      # the default: the current directory
+    proc = run_cli("fem", "--mesh", "coarse", "--json", "--vtk", str(tmp_path / "vtk"),
+                   cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     data = json.loads(proc.stdout)
     for key in ("elements", "free_stroke_m_per_V", "static_displacement_140N_m",

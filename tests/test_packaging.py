@@ -133,3 +133,21 @@ def test_interface_package_builds_beside_it(built):
                          text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().startswith(str(site)), out.stdout
+
+
+def test_installed_copy_finds_its_configs_from_any_directory(workspace, tmp_path):
+    """From the colcon install, run in an unrelated directory: the default device file is
+    the installed share's (not the current directory's, not the source tree's)."""
+    site = workspace / "lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / \
+        "site-packages"
+    env = dict(os.environ, PYTHONPATH=str(site), AMENT_PREFIX_PATH=str(workspace))
+    code = ("import inertial_slider_ros, os;"
+            "from inertial_slider_ros.physics.config import default_config_path, load_config;"
+            "p = default_config_path(); load_config(p);"
+            "print(os.path.dirname(inertial_slider_ros.__file__)); print(p)")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    package, config = out.stdout.split()
+    assert package.startswith(str(workspace))          # the installed copy ran
+    assert config.startswith(str(workspace / "share" / PKG / "config")), config

@@ -1,7 +1,10 @@
 """The ROS 2 nodes over real DDS: in one process, and as the installed executables.
 
 Every test uses its own ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST. No
-timed assertions: the figures of time (real-time factor, CPU) live in benchmarks/.
+timed assertions: the figures of time (real-time factor, CPU) live in benchmarks/. Where
+the physics over topics is compared with the offline core, the nodes run in lock step
+(slider_sim's plant time waits for the stream and is published on /clock, the generator
+paces itself by it), so the result does not depend on the machine's load.
 """
 
 import math
@@ -16,7 +19,9 @@ from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import Float64, Float64MultiArray, Int64  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from inertial_slider_ros.harness.experiments import run_topic_experiment  # noqa: E402
+from inertial_slider_ros.harness.experiments import (LOCKSTEP_GEN_ARGS,  # noqa: E402
+                                                     LOCKSTEP_SIM_ARGS,
+                                                     run_topic_experiment)
 from inertial_slider_ros.harness.recorder import Graph, Recording, make_recorder  # noqa: E402
 from inertial_slider_ros.nodes.interface import COMMAND_QOS  # noqa: E402
 from inertial_slider_ros.physics.config import default_config_path, load_config  # noqa: E402
@@ -41,26 +46,32 @@ def graph(request):
     g.close()
 
 
-def _nodes(graph):
+#: slider_sim's and waveform_generator's parameters for lock step (see the module text).
+LOCKSTEP_SIM = [Parameter("underrun", value="wait"), Parameter("wait_timeout", value=60.0),
+                Parameter("publish_clock", value=True)]
+LOCKSTEP_GEN = [Parameter("use_sim_time", value=True)]
+
+
+def _nodes(graph, *gen_params):
     from inertial_slider_ros.nodes.slider_sim import SliderSim
     from inertial_slider_ros.nodes.waveform_generator import WaveformGenerator
-    sim = graph.add(SliderSim(context=graph.context))
-    gen = graph.add(WaveformGenerator(context=graph.context))
+    sim = graph.add(SliderSim(context=graph.context, parameter_overrides=LOCKSTEP_SIM))
+    gen = graph.add(WaveformGenerator(context=graph.context,
+                                      parameter_overrides=LOCKSTEP_GEN + list(gen_params)))
     return sim, gen
 
 
 @pytest.mark.parametrize("graph", [0], indirect=True)
 def test_two_nodes_in_one_process_give_the_offline_step(graph, offline_step):
-    """Both nodes and a recorder in one process, real DDS between them: the mean step
-    seen on slider/joint_states is the offline core's within 1 %."""
+    """Both nodes and a recorder in one process, real DDS between them, in lock step:
+    40 periods seen on slider/joint_states step by the offline core's step within 1 %."""
     _nodes(graph)
     probe = graph.node
     rec = Recording()
     make_recorder(probe, rec)
     assert graph.spin_for(30.0, until=lambda: len(rec.states) > 0)
-    graph.spin_for(5.0)
+    assert graph.spin_for(600.0, until=lambda: rec.steps(skip_s=1.0).size >= 40)
     steps = rec.steps(skip_s=1.0)
-    assert steps.size >= 40        # one process shares its core: slower than real time
     assert abs(np.median(steps) / offline_step - 1.0) < 0.01
     assert abs(np.mean(steps) / offline_step - 1.0) < 0.01
 
@@ -153,21 +164,20 @@ def test_reset_returns_the_slider_to_zero(graph, offline_step):
 def test_counted_steps_move_the_given_number_of_periods(graph, offline_step):
     """waveform/steps: -5 runs five periods backwards, then the stream stops; the drive
     set vendor style (step_frequency) is the paper's."""
-    from inertial_slider_ros.nodes.waveform_generator import WaveformGenerator
-    from inertial_slider_ros.nodes.slider_sim import SliderSim
-    sim = graph.add(SliderSim(context=graph.context))
     from inertial_slider_ros.physics.waveforms import PAPER_STEP_FREQUENCY
     # vendor style: the step frequency sets rise and delay (the paper's at 66.65 Hz)
-    gen = graph.add(WaveformGenerator(context=graph.context, parameter_overrides=[
-        Parameter("continuous", value=False),
-        Parameter("step_frequency", value=PAPER_STEP_FREQUENCY)]))
+    sim, gen = _nodes(graph, Parameter("continuous", value=False),
+                      Parameter("step_frequency", value=PAPER_STEP_FREQUENCY))
     assert gen.waveform.rise_time == pytest.approx(12e-3, rel=1e-9)
     probe = graph.node
     steps_pub = probe.create_publisher(Int64, "waveform/steps", COMMAND_QOS)
     assert graph.spin_for(20.0, until=lambda: steps_pub.get_subscription_count() > 0
-                          and gen.pub.get_subscription_count() > 0)
+                          and gen.pub.get_subscription_count() > 0
+                          and sim.plant_time() > 0)
     steps_pub.publish(Int64(data=-5))
-    graph.spin_for(5 * 0.015 + 1.5)
+    assert graph.spin_for(30.0, until=lambda: sim.source.mode == "stream")
+    assert graph.spin_for(300.0, until=lambda: sim.source.mode == "setpoint"
+                          and gen.stream.idle)
     x = sim.sim.snapshot()["x_s"]
     assert x == pytest.approx(-5 * offline_step, rel=0.02)
     # the last chunk ends the burst: 0 V is held without an underrun
@@ -176,9 +186,12 @@ def test_counted_steps_move_the_given_number_of_periods(graph, offline_step):
 
 
 def test_installed_executables_over_dds(tmp_path, offline_step):
-    """Multi-process: the installed slider_sim and waveform_generator and a recorder in
-    this process: the offline step within 1 %; SIGINT stops both cleanly, no traceback."""
-    rec, stopped = run_topic_experiment(5.0, _BASE_DOMAIN + 10, log_dir=str(tmp_path))
+    """Multi-process: the installed slider_sim and waveform_generator (lock step) and a
+    recorder in this process: 5 s of plant time step by the offline step within 1 %;
+    SIGINT stops both cleanly, no traceback."""
+    rec, stopped = run_topic_experiment(5.0, _BASE_DOMAIN + 10, log_dir=str(tmp_path),
+                                        sim_args=LOCKSTEP_SIM_ARGS,
+                                        gen_args=LOCKSTEP_GEN_ARGS, plant_time=True)
     steps = rec.steps(skip_s=1.0)
     assert steps.size >= 100
     assert abs(np.mean(steps) / offline_step - 1.0) < 0.01

@@ -16,7 +16,8 @@ rclpy = pytest.importorskip("rclpy")
 
 from inertial_slider_ros.control.closed_loop import run_closed_loop  # noqa: E402
 from inertial_slider_ros.control.controller import ControllerSettings  # noqa: E402
-from inertial_slider_ros.harness.experiments import run_closed_loop_over_topics  # noqa: E402
+from inertial_slider_ros.harness.experiments import (LOCKSTEP_SIM_ARGS,  # noqa: E402
+                                                     run_closed_loop_over_topics)
 from inertial_slider_ros.harness.processes import (executable, ros_environment,  # noqa: E402
                                                    start_nodes, stop_nodes)
 from inertial_slider_ros.harness.recorder import Graph, Recording  # noqa: E402
@@ -44,7 +45,8 @@ def test_closed_loop_over_dds_agrees_with_the_offline_core(tmp_path):
     and the next target is reached. The recording reads back with every column."""
     targets = [10e-6, -3.217e-6, math.nan, math.inf, 1.0, 50e-9]
     moves, rec, stopped = run_closed_loop_over_topics(
-        targets, _BASE_DOMAIN, ctrl_args=FAST_DIAG, log_dir=str(tmp_path))
+        targets, _BASE_DOMAIN, sim_args=LOCKSTEP_SIM_ARGS, ctrl_args=FAST_DIAG,
+        log_dir=str(tmp_path))
     config = load_config(default_config_path())
     tol = ControllerSettings.for_config(config).tolerance
     offline, _ = run_closed_loop(config, [t for t in targets if math.isfinite(t)
@@ -81,7 +83,8 @@ def test_end_stop_makes_an_unreachable_target_fail(tmp_path):
     cfg = tmp_path / "short_travel.yaml"
     cfg.write_text(text)
     moves, rec, stopped = run_closed_loop_over_topics(
-        [5e-6, 1e-6], _BASE_DOMAIN + 1, sim_args=["-p", f"config_file:={cfg}"],
+        [5e-6, 1e-6], _BASE_DOMAIN + 1,
+        sim_args=[*LOCKSTEP_SIM_ARGS, "-p", f"config_file:={cfg}"],
         ctrl_args=FAST_DIAG + ["-p", f"config_file:={cfg}", "-p", "travel_max:=1.0e-3"],
         log_dir=str(tmp_path))
     assert moves[0]["state"] == "failed" and "no progress" in moves[0]["reason"]
@@ -99,7 +102,8 @@ def test_open_loop_steps_and_the_record_command(tmp_path):
     from std_msgs.msg import Int64
     domain = _BASE_DOMAIN + 2
     env = ros_environment(domain)
-    procs = start_nodes(env, (), FAST_DIAG, str(tmp_path), second="position_controller")
+    procs = start_nodes(env, LOCKSTEP_SIM_ARGS, FAST_DIAG, str(tmp_path),
+                        second="position_controller")
     out = tmp_path / "open_loop.csv"
     recorder = subprocess.Popen([executable("inertial-slider"), "record", str(out),
                                  "--duration", "6", "--domain-id", str(domain)], env=env,
@@ -170,7 +174,7 @@ def test_closed_loop_faster_than_real_time(tmp_path):
     paper = os.path.join(CONFIG, "paper.yaml")
     moves, rec, stopped = run_closed_loop_over_topics(
         [10e-6, -3.217e-6], _BASE_DOMAIN + 2,
-        sim_args=["-p", "time_scale:=3.0", "-p", "publish_clock:=true",
+        sim_args=[*LOCKSTEP_SIM_ARGS, "-p", "time_scale:=3.0",
                   "-p", f"config_file:={paper}"],
         ctrl_args=FAST_DIAG + ["-p", f"config_file:={paper}"], log_dir=str(tmp_path))
     offline, _ = run_closed_loop(load_config(paper), [10e-6, -3.217e-6], hold_time=0.3)

@@ -224,7 +224,8 @@ def build_parser():
                    help="mesh density (paper: 50 x 50 x 8 hexahedra on the plate)")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     p.add_argument("--output", metavar="PATH", help="where to write the plant file "
-                   "(default config/plant_fem.yaml)")
+                   "(default plant_fem.yaml in the current directory; make plant writes "
+                   "config/plant_fem.yaml)")
     p.add_argument("--vtk", metavar="DIR", help="write deformation and mode shapes for ParaView")
     p.add_argument("--plot", metavar="FILE.png", help="full against reduced frequency response")
     p.add_argument("--modes", type=_positive_int, default=60,

@@ -431,10 +431,13 @@ class PositionController:
         samples = self._steps_samples(direction, n)
         s = self.settings
         if self._open_left:
-            # the next burst follows this one without a gap: decide again as it ends
+            # the next burst follows this one without a gap: queue it before this one
+            # ends (0.1 s early, or half-way through a short one), so the amplifier never
+            # runs dry and a simulator in lock step never waits for it
             self.volts = float(samples[-1])
             self._burst = None
-            self.wait_until = now + samples.size / s.sample_rate
+            duration = samples.size / s.sample_rate
+            self.wait_until = now + max(duration - 0.1, 0.5 * duration)
             return [("stream", samples, False)]
         return self._issue(now, samples, self._step_quiet())
 

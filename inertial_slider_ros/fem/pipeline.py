@@ -290,8 +290,8 @@ def main(args):
     stack, reduced = stack_figures(args.mesh, vtk_dir=args.vtk,
                                    n_modes=getattr(args, "modes", None))
     doc = plant_document(reduced, stack, args.mesh, getattr(args, "modes", None))
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    output = args.output or os.path.join(root, "config", "plant_fem.yaml")
+    # never inside the installed package: the current directory unless told otherwise
+    output = args.output or os.path.abspath("plant_fem.yaml")
     with open(output, "w", encoding="utf-8") as handle:
         handle.write("# Reduced plant of the FEM stack (written by inertial-slider fem;"
                      " regenerate with make plant)\n")

@@ -7,58 +7,56 @@ with the offline core is the caller's.
 """
 
 import math
-import os
 import time
 
 import numpy as np
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from ..nodes import interface as api
 from .processes import ros_environment, start_nodes, stop_nodes
-from .recorder import Graph, Recording, make_recorder
+from .recorder import Graph, Recording
+
+
+#: Node arguments for lock step: slider_sim's plant time waits for its stream and runs on
+#: /clock, waveform_generator paces itself by that clock. The physics is then the same
+#: whatever the machine's load (tests use it; the demo runs in real time).
+LOCKSTEP_SIM_ARGS = ("-p", "underrun:=wait", "-p", "wait_timeout:=60.0",
+                     "-p", "publish_clock:=true")
+LOCKSTEP_GEN_ARGS = ("-p", "use_sim_time:=true")
 
 
 def run_topic_experiment(duration, domain_id, sim_args=(), gen_args=(), log_dir=None,
-                         progress=None):
+                         progress=None, plant_time=False, timeout=300.0):
     """Start both nodes, record ``duration`` s after the first state arrives, stop them.
 
-    Returns (recording, [(exit code, stop seconds)] for slider_sim and waveform_generator).
+    ``duration`` is wall time, or plant time (the states' stamps) with ``plant_time``,
+    within ``timeout`` wall seconds. Returns (recording, [(exit code, stop seconds)] for
+    slider_sim and waveform_generator).
     """
     env = ros_environment(domain_id)
-    os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     recording = Recording()
     procs = start_nodes(env, sim_args, gen_args, log_dir)
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("experiment_recorder", context=context)
-    make_recorder(node, recording)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
+    graph = Graph("experiment_recorder", recording, domain_id)
     try:
         start = time.monotonic()
         first = None
-        while time.monotonic() - start < duration + 60.0:
-            executor.spin_once(timeout_sec=0.05)
+        while time.monotonic() - start < (timeout if plant_time else duration + 60.0):
+            graph.spin_for(0.05)
             if first is None and recording.states:
-                first = time.monotonic()
+                first = recording.states[0][0] if plant_time else time.monotonic()
             if first is not None:
-                elapsed = time.monotonic() - first
+                now = recording.latest_stamp() if plant_time else time.monotonic()
                 if progress:
-                    progress(min(elapsed / duration, 1.0))
-                if elapsed >= duration:
+                    progress(min((now - first) / duration, 1.0))
+                if now - first >= duration:
                     break
             if any(p.poll() is not None for p in procs):
                 break
     finally:
         stopped = stop_nodes(procs)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        graph.close()
     return recording, stopped
 
 

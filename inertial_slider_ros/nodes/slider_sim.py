@@ -166,6 +166,8 @@ class SliderSim(ParameterNode):
             return None
         if gid not in self._names:
             for info in self.get_publishers_info_by_topic(topic):
+                if "_UNKNOWN_" in info.node_name:
+                    continue            # the graph does not know the node's name yet
                 ns = info.node_namespace.rstrip("/")
                 self._names[bytes(info.endpoint_gid)] = f"{ns}/{info.node_name}"
         return self._names.get(gid, f"publisher {gid.hex()[:12]}")

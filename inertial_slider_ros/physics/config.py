@@ -292,16 +292,27 @@ def load_config(path) -> SimConfig:
 
 
 def package_config_dir() -> str:
-    """The config/ folder: next to the package in a checkout, or the installed share."""
+    """The shipped config/ folder, wherever the package runs from.
+
+    A checkout (the folder beside the package that holds paper.yaml), else the installed
+    share folder: found through the ament index (a colcon install, a sourced ROS 2), or
+    under this Python's prefix (``share/inertial_slider_ros/config``, where pip puts the
+    data files). The current directory plays no part.
+    """
     here = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    candidate = os.path.join(here, "config")
-    if os.path.isdir(candidate):
-        return candidate
+    candidates = [os.path.join(here, "config")]
     try:
         from ament_index_python.packages import get_package_share_directory
-        return os.path.join(get_package_share_directory("inertial_slider_ros"), "config")
-    except Exception:  # noqa: BLE001 - no ament index: fall back to the checkout layout
-        return candidate
+        candidates.append(os.path.join(get_package_share_directory("inertial_slider_ros"),
+                                       "config"))
+    except Exception:  # noqa: BLE001 - no ament index (or not registered there)
+        pass
+    import sys
+    candidates.append(os.path.join(sys.prefix, "share", "inertial_slider_ros", "config"))
+    for folder in candidates:
+        if os.path.isfile(os.path.join(folder, "paper.yaml")):
+            return folder
+    return candidates[0]
 
 
 def default_config_path() -> str:

@@ -69,8 +69,12 @@ class VoltageSource:
 
     @property
     def playable_samples(self) -> float:
-        """Samples that can play without running dry: all (inf) outside a stream burst."""
-        if self.mode != "stream":
+        """Samples that can play without running dry.
+
+        All (inf) outside a stream burst, and when the burst's last chunk (``final``) is
+        already queued: after it the amplifier holds, so nothing can be late.
+        """
+        if self.mode != "stream" or (self._chunks and self._chunks[-1][1]):
             return math.inf
         return self._wait + self._buffered
 
