@@ -11,7 +11,6 @@ This is the API the CLI, the tests and the benchmarks share::
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -129,22 +128,17 @@ def run_many(configs, cycles=5, workers=None, progress=None):
     """Run many configurations (a sweep), in parallel processes when workers > 1.
 
     Results come back in the order of ``configs``; the numbers are those of
-    :func:`simulate` on each config, whatever the number of workers.
+    :func:`simulate` on each config, whatever the number of workers. The runs go through
+    the executor interface of :mod:`inertial_slider_ros.studies.executor` (local
+    processes here; a sweep can send the same work to a Dask cluster).
     """
+    from ..studies.executor import make_executor   # studies builds on this module
     configs = list(configs)
     workers = workers or min(len(configs), os.cpu_count() or 1)
-    bar = Progress(len(configs), progress or "running", enabled=None if progress else False)
-    results = []
-    if workers <= 1 or len(configs) <= 1:
-        for cfg in configs:
-            results.append(simulate(cfg, cycles))
-            bar.update()
-        return results
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        for res in pool.map(_run_one, [(cfg, cycles) for cfg in configs]):
-            results.append(res)
-            bar.update()
-    return results
+    if len(configs) <= 1:
+        workers = 1
+    with make_executor(workers=workers) as executor:
+        return executor.map(_run_one, [(cfg, cycles) for cfg in configs], label=progress)
 
 
 __all__ = ["RunResult", "simulate", "run_many", "make_simulator", "TRACE_COLUMNS"]

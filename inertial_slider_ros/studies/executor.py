@@ -1,0 +1,177 @@
+"""One interface for running many independent simulations: here, in processes, or on Dask.
+
+Sweeps, fits and :func:`~inertial_slider_ros.physics.run.run_many` hand a function and a
+list of items to :meth:`Executor.map` and get the results back in the order of the items;
+where they ran does not change a single bit of them (every run is deterministic). The
+default is local processes; :func:`make_executor` with a scheduler address (``tcp://...``,
+or ``local`` for a throw-away cluster on this machine) sends the same work to a
+``dask.distributed`` cluster without any other change.
+
+Items are sent in chunks (a few per worker) so that short runs do not drown in
+scheduling overhead; a pool is kept open across calls (a fit maps many times, and each
+new worker process loads the compiled kernel once).
+"""
+
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+from ..physics.config import ConfigError
+from ..physics.run import Progress
+
+
+def _apply_chunk(fn, chunk):
+    return [fn(item) for item in chunk]
+
+
+def _chunks(items, workers, per_worker=4):
+    if not items:
+        return []
+    size = max(1, -(-len(items) // (max(workers, 1) * per_worker)))
+    return [items[i:i + size] for i in range(0, len(items), size)]
+
+
+class Executor:
+    """Runs ``fn`` over items; the interface every backend offers (and the serial one)."""
+
+    workers = 1
+    name = "serial"
+
+    def map(self, fn, items, label=None):
+        """``[fn(item) for item in items]``, with a progress bar when ``label`` is given."""
+        items = list(items)
+        bar = Progress(len(items), label or "", enabled=None if label else False)
+        out = []
+        for item in items:
+            out.append(fn(item))
+            bar.update()
+        return out
+
+    def close(self):
+        """Release workers (nothing to do for the serial executor)."""
+
+    def __enter__(self):
+        """Use as a context manager: closed on exit."""
+        return self
+
+    def __exit__(self, *exc):
+        """Close the workers."""
+        self.close()
+        return False
+
+    def describe(self) -> str:
+        """One line saying where the work runs."""
+        return f"{self.name} ({self.workers} worker{'s' if self.workers != 1 else ''})"
+
+
+class SerialExecutor(Executor):
+    """Everything in this process, one item after the other."""
+
+
+class ProcessExecutor(Executor):
+    """Local worker processes (:class:`concurrent.futures.ProcessPoolExecutor`)."""
+
+    name = "local processes"
+
+    def __init__(self, workers=None):
+        """Up to ``workers`` processes (default: the number of CPUs)."""
+        self.workers = int(workers or os.cpu_count() or 1)
+        self._pool = None
+
+    def map(self, fn, items, label=None):
+        """Run the chunks in the pool; results in item order."""
+        items = list(items)
+        if len(items) <= 1:
+            return Executor.map(self, fn, items, label)
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=self.workers)
+        chunks = _chunks(items, self.workers)
+        bar = Progress(len(items), label or "", enabled=None if label else False)
+        futures = {self._pool.submit(_apply_chunk, fn, c): i for i, c in enumerate(chunks)}
+        parts = [None] * len(chunks)
+        for future in as_completed(futures):
+            index = futures[future]
+            parts[index] = future.result()
+            bar.update(len(chunks[index]))
+        return [r for part in parts for r in part]
+
+    def close(self):
+        """Shut the pool down."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+
+class DaskExecutor(Executor):
+    """A ``dask.distributed`` cluster: an address, a ``Client``, or a local cluster."""
+
+    name = "dask"
+
+    def __init__(self, address=None, client=None, workers=None):
+        """Connect to ``address`` (``local`` or None starts a LocalCluster of ``workers``)."""
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise ConfigError("--scheduler needs dask.distributed: "
+                              "pip install 'inertial_slider_ros[dask]'") from None
+        self._own = client is None
+        self._cluster = None
+        if client is None:
+            if address in (None, "", "local"):
+                self._cluster = LocalCluster(n_workers=int(workers or os.cpu_count() or 1),
+                                             threads_per_worker=1, processes=True,
+                                             dashboard_address=None)
+                client = Client(self._cluster)
+            else:
+                try:
+                    client = Client(address, timeout="20s")
+                except (OSError, TimeoutError) as exc:
+                    raise ConfigError(f"--scheduler: cannot reach {address} ({exc})") from None
+        self.client = client
+        self.address = client.scheduler.address
+        self.workers = max(1, sum(w.get("nthreads", 1) for w in
+                                  client.scheduler_info().get("workers", {}).values()))
+
+    def map(self, fn, items, label=None):
+        """Submit the chunks as tasks; gather in item order."""
+        from distributed import as_completed as dask_completed
+        items = list(items)
+        if not items:
+            return []
+        chunks = _chunks(items, self.workers)
+        bar = Progress(len(items), label or "", enabled=None if label else False)
+        futures = self.client.map(_apply_chunk, [fn] * len(chunks), chunks, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        parts = [None] * len(chunks)
+        for future in dask_completed(futures):
+            i = index[future.key]
+            parts[i] = future.result()
+            bar.update(len(chunks[i]))
+        return [r for part in parts for r in part]
+
+    def close(self):
+        """Close the client (and the cluster this executor started)."""
+        if self._own:
+            self.client.close()
+            if self._cluster is not None:
+                self._cluster.close()
+
+    def describe(self) -> str:
+        """The scheduler and the number of worker threads."""
+        return f"dask at {self.address} ({self.workers} worker threads)"
+
+
+def make_executor(scheduler=None, workers=None) -> Executor:
+    """The executor for a ``--scheduler`` address and ``--workers`` count.
+
+    No scheduler: local processes (serial for one worker). A scheduler address:
+    that Dask cluster; ``local``: a Dask cluster on this machine.
+    """
+    if scheduler:
+        return DaskExecutor(scheduler, workers=workers)
+    workers = int(workers or os.cpu_count() or 1)
+    if workers <= 1:
+        return SerialExecutor()
+    return ProcessExecutor(workers)
+
+
+__all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "make_executor"]
