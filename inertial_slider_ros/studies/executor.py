@@ -12,11 +12,40 @@ scheduling overhead; a pool is kept open across calls (a fit maps many times, an
 new worker process loads the compiled kernel once).
 """
 
+import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from ..physics.config import ConfigError
 from ..physics.run import Progress
+
+
+#: Thread counts of the linear-algebra libraries in worker processes. The plant matrices
+#: are tiny; a BLAS thread pool per worker only fights the other workers for the cores
+#: (measured: 10 ms a run with one thread, 100-450 ms with the default on 2 loaded cores).
+_ONE_THREAD = {name: "1" for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS",
+                                      "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")}
+
+
+class _single_threaded_children:
+    """Set the thread variables while child processes are started (their env is copied)."""
+
+    def __enter__(self):
+        self.saved = {k: os.environ.get(k) for k in _ONE_THREAD}
+        for key, value in _ONE_THREAD.items():
+            os.environ.setdefault(key, value)
+
+    def __exit__(self, *exc):
+        for key, value in self.saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+        return False
+
+
+def _ready(_):
+    return os.getpid()
 
 
 def _apply_chunk(fn, chunk):
@@ -83,7 +112,11 @@ class ProcessExecutor(Executor):
         if len(items) <= 1:
             return Executor.map(self, fn, items, label)
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers)
+            # spawned (not forked) workers, so that they start with one BLAS thread each
+            with _single_threaded_children():
+                self._pool = ProcessPoolExecutor(
+                    max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"))
+                list(self._pool.map(_ready, range(self.workers)))   # start them all now
         chunks = _chunks(items, self.workers)
         bar = Progress(len(items), label or "", enabled=None if label else False)
         futures = {self._pool.submit(_apply_chunk, fn, c): i for i, c in enumerate(chunks)}
@@ -117,9 +150,10 @@ class DaskExecutor(Executor):
         self._cluster = None
         if client is None:
             if address in (None, "", "local"):
-                self._cluster = LocalCluster(n_workers=int(workers or os.cpu_count() or 1),
-                                             threads_per_worker=1, processes=True,
-                                             dashboard_address=None)
+                with _single_threaded_children():
+                    self._cluster = LocalCluster(
+                        n_workers=int(workers or os.cpu_count() or 1), threads_per_worker=1,
+                        processes=True, dashboard_address=None)
                 client = Client(self._cluster)
             else:
                 try:

@@ -291,8 +291,6 @@ def fit(config_path, rows, names, bounds=None, cycles=3, executor=None, log=None
     perfect fit to synthetic data). ``log``: called with one progress line per
     model evaluation.
     """
-    from scipy.optimize import least_squares
-
     from .executor import SerialExecutor
     started = time.perf_counter()
     executor = executor or SerialExecutor()
@@ -321,7 +319,6 @@ def fit(config_path, rows, names, bounds=None, cycles=3, executor=None, log=None
     scale = np.array([r.sigma_m if r.sigma_m is not None else max(abs(r.step_m), floor)
                       for r in rows])
     model = StepModel(raw, path, rows, cycles, executor)
-    counter = {"evaluations": 0}
     held = {}                     # name -> value, parameters held (not identified)
     flat_report = []
 
@@ -332,59 +329,22 @@ def fit(config_path, rows, names, bounds=None, cycles=3, executor=None, log=None
         return values
 
     def run(u_sets, free, what):
-        counter["evaluations"] += 1
+        run.count += 1
         steps = model.steps([values_of(u, free) for u in u_sets], label=f"fit {what}")
         return (steps - measured) / scale
 
+    run.count = 0
+
     u_best = np.array([p.to_internal(start[p.name]) for p in params])
+    u_start = u_best.copy()
+    unit = "(in sigma)" if absolute else "%"
+    factor = 1.0 if absolute else 100.0
     free = list(params)
+    refit = True
     while True:
-        u0 = np.array([u_best[names.index(p.name)] for p in free])
-        lo = np.array([p.to_internal(limits[p.name][0]) if not (p.log and limits[p.name][0] <= 0)
-                       else -np.inf for p in free])
-        hi = np.array([p.to_internal(limits[p.name][1]) for p in free])
-        last = {}
-
-        def fun(u):
-            r = run([u], free, "residuals")[0]
-            last["r"] = r
-            log(f"fit: evaluation {counter['evaluations']}: "
-                + ", ".join(f"{p.name}={p.from_internal(x):.5g}" for p, x in zip(free, u))
-                + f"  rms {np.sqrt(np.mean(r ** 2)) * 100:.3f} % ({len(rows)} runs)")
-            return r
-
-        def jac(u):
-            k = len(u)
-            steps = np.full(k, diff_step)
-            plus, minus = [], []
-            for j in range(k):
-                up, um = u.copy(), u.copy()
-                up[j] = min(u[j] + steps[j], hi[j])
-                um[j] = max(u[j] - steps[j], lo[j])
-                plus.append(up)
-                minus.append(um)
-            r = run(plus + minus, free, "jacobian")
-            J = np.empty((len(rows), k))
-            for j in range(k):
-                J[:, j] = (r[j] - r[k + j]) / (plus[j][j] - minus[j][j])
-            log(f"fit: jacobian {counter['evaluations']}: {2 * k * len(rows)} runs")
-            last["J"] = J
-            return J
-
-        if free:
-            u0 = np.clip(u0, lo, hi)
-            solution = least_squares(fun, u0, jac=jac, bounds=(lo, hi), x_scale=1.0,
-                                     method="trf", max_nfev=max_evaluations,
-                                     xtol=1e-4, ftol=1e-5, gtol=1e-8)
-            # trf leaves the residuals and the Jacobian at its final point
-            u_fit, r, J = solution.x, solution.fun, solution.jac
-            message = solution.message
-        else:
-            u_fit, message = np.zeros(0), "nothing left to fit"
-            r = run([u_fit], free, "residuals")[0]
-            J = np.zeros((len(rows), 0))
-        for p, x in zip(free, u_fit):
-            u_best[names.index(p.name)] = x
+        if refit:
+            r, J, message = _solve(run, free, u_best, names, limits, rows, diff_step,
+                                   max_evaluations, log, unit, factor)
         m, k = J.shape
         noise = 1.0 if absolute else (math.sqrt(float(r @ r) / (m - k)) if m > k
                                       else float("nan"))
@@ -398,7 +358,8 @@ def fit(config_path, rows, names, bounds=None, cycles=3, executor=None, log=None
         if spread[worst] <= flat_limit and m > k:
             break
         direction = vt[worst]
-        victim = free[int(np.argmax(np.abs(direction)))]
+        column = int(np.argmax(np.abs(direction)))
+        victim = free[column]
         flat_report.append({
             "singular_value": float(sing[worst]),
             "spread": float(spread[worst]) if math.isfinite(spread[worst]) else None,
@@ -408,9 +369,13 @@ def fit(config_path, rows, names, bounds=None, cycles=3, executor=None, log=None
         })
         log(f"fit: flat direction {flat_report[-1]['parameters']} (spread "
             f"{spread[worst]:.3g}); holding {victim.name} at {start[victim.name]:.5g}")
+        index = names.index(victim.name)
         held[victim.name] = start[victim.name]
-        u_best[names.index(victim.name)] = victim.to_internal(start[victim.name])
+        # a parameter the fit never moved leaves the optimum of the others as it is
+        refit = u_best[index] != u_start[index]
+        u_best[index] = u_start[index]
         free = [p for p in free if p.name != victim.name]
+        J = np.delete(J, column, axis=1)
 
     if J.shape[1]:
         cov = np.linalg.pinv(J.T @ J) * (noise ** 2 if math.isfinite(noise) else np.nan)
@@ -437,9 +402,52 @@ def fit(config_path, rows, names, bounds=None, cycles=3, executor=None, log=None
         correlation=[[float(c) for c in line] for line in corr],
         flat_directions=flat_report, rows=rows, measured_m=measured.tolist(),
         fitted_m=fitted_steps.tolist(), residual_scale_m=scale.tolist(), noise=noise,
-        evaluations=counter["evaluations"], runs=model.runs,
+        evaluations=run.count, runs=model.runs,
         wall_time_s=time.perf_counter() - started, executor=executor.describe(),
         message=str(message), at_bound=at_bound)
+
+
+def _solve(run, free, u_best, names, limits, rows, diff_step, max_evaluations, log, unit,
+           factor):
+    """One least-squares fit of the ``free`` parameters from ``u_best`` (updated in place)."""
+    from scipy.optimize import least_squares
+    u0 = np.array([u_best[names.index(p.name)] for p in free])
+    lo = np.array([p.to_internal(limits[p.name][0]) if not (p.log and limits[p.name][0] <= 0)
+                   else -np.inf for p in free])
+    hi = np.array([p.to_internal(limits[p.name][1]) for p in free])
+
+    def fun(u):
+        r = run([u], free, "residuals")[0]
+        log(f"fit: evaluation {run.count}: "
+            + ", ".join(f"{p.name}={p.from_internal(x):.5g}" for p, x in zip(free, u))
+            + f"  rms {np.sqrt(np.mean(r ** 2)) * factor:.3f} {unit} ({len(rows)} runs)")
+        return r
+
+    def jac(u):
+        k = len(u)
+        plus, minus = [], []
+        for j in range(k):
+            up, um = u.copy(), u.copy()
+            up[j] = min(u[j] + diff_step, hi[j])
+            um[j] = max(u[j] - diff_step, lo[j])
+            plus.append(up)
+            minus.append(um)
+        r = run(plus + minus, free, "jacobian")
+        J = np.empty((len(rows), k))
+        for j in range(k):
+            J[:, j] = (r[j] - r[k + j]) / (plus[j][j] - minus[j][j])
+        log(f"fit: jacobian {run.count}: {2 * k * len(rows)} runs")
+        return J
+
+    if not free:
+        return run([u0], free, "residuals")[0], np.zeros((len(rows), 0)), "nothing to fit"
+    solution = least_squares(fun, np.clip(u0, lo, hi), jac=jac, bounds=(lo, hi), x_scale=1.0,
+                             method="trf", max_nfev=max_evaluations, xtol=1e-3, ftol=1e-4,
+                             gtol=1e-8)
+    for p, x in zip(free, solution.x):
+        u_best[names.index(p.name)] = x
+    # trf leaves the residuals and the Jacobian at its final point
+    return solution.fun, solution.jac, str(solution.message)
 
 
 def predict(config_path, rows, cycles=3, executor=None, values=None) -> np.ndarray:
@@ -470,7 +478,7 @@ def write_fitted(config_path, output, values, header_lines=()):
         param = lookup(name)
         for key in param.path[:-1]:
             node = node.setdefault(key, {})
-        node[param.path[-1]] = float(value)
+        node[param.path[-1]] = float(_format(value))
     plant = expected.get("actuator", {}).get("plant_file")
     new_plant = None
     if plant and not os.path.isabs(plant):
@@ -571,5 +579,41 @@ def read_fitted_values(path, names):
     return {n: current_value(raw, lookup(n)) for n in names}
 
 
+#: Table column of each drive change a row can carry (the inverse of :data:`COLUMNS`).
+_COLUMN_OF = {name: column for column, (name, _) in COLUMNS.items() if name}
+
+
+def synthetic_rows(config_path, hidden, conditions, cycles=3, executor=None, noise=0.0,
+                   seed=0) -> list:
+    """A table "measured" on the simulator itself with ``hidden`` parameter values.
+
+    ``conditions``: dicts of row drive changes (``amplitude``, ``direction``, ...).
+    ``noise``: relative rms of the Gaussian error put on each step (its
+    ``step_sigma_m``), drawn from ``seed``. For testing what a table can identify.
+    """
+    rows = [Row(dict(c), 0.0, None, i + 2) for i, c in enumerate(conditions)]
+    steps = predict(config_path, rows, cycles, executor, hidden)
+    rng = np.random.default_rng(seed)
+    for row, step in zip(rows, steps):
+        row.step_m = float(step * (1.0 + noise * rng.standard_normal()))
+        row.sigma_m = float(noise * abs(step)) if noise > 0 else None
+    return rows
+
+
+def write_step_table(path, rows):
+    """Write rows as a measured-step CSV (the format :func:`read_table` reads)."""
+    names = [n for n in _COLUMN_OF if any(n in r.changes for r in rows)]
+    sigma = any(r.sigma_m is not None for r in rows)
+    with open(path, "w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle)
+        writer.writerow([_COLUMN_OF[n] for n in names] + ["step_m"]
+                        + (["step_sigma_m"] if sigma else []))
+        for r in rows:
+            cells = [r.changes[n] if n in r.changes else "" for n in names]
+            cells = [repr(c) if isinstance(c, float) else c for c in cells]
+            writer.writerow(cells + [repr(r.step_m)] + ([repr(r.sigma_m)] if sigma else []))
+
+
 __all__ = ["COLUMNS", "Row", "TableError", "read_table", "StepModel", "FitResult", "fit",
-           "predict", "write_fitted", "plot_fit", "resolve_bounds", "read_fitted_values"]
+           "predict", "write_fitted", "plot_fit", "resolve_bounds", "read_fitted_values",
+           "synthetic_rows", "write_step_table"]
