@@ -64,8 +64,6 @@ def cmd_fit(args):
     bounds = _parse_bounds(args.bounds)
     log = _log(args)
     with _executor(args) as executor:
-        if log:
-            log(f"fit: {len(names)} parameters to {len(rows)} rows on {executor.describe()}")
         result = fit(args.config, rows, names, bounds=bounds, cycles=args.cycles,
                      executor=executor, log=log, precision=args.precision,
                      flat_limit=args.flat_limit)

@@ -311,6 +311,8 @@ def fit(config_path, rows, names, bounds=None, cycles=3, executor=None, log=None
             raise ConfigError(f"{p.name}: the start value {start[p.name]:g} must be > 0 "
                               "(searched on a log scale)")
     limits = resolve_bounds(params, start, bounds)
+    log(f"fit: {len(names)} parameter{'s' if len(names) > 1 else ''} to {len(rows)} rows on "
+        f"{executor.describe()}")
     measured = np.array([r.step_m for r in rows])
     floor = 0.05 * np.max(np.abs(measured))
     if floor <= 0:
@@ -384,7 +386,7 @@ def fit(config_path, rows, names, bounds=None, cycles=3, executor=None, log=None
     sigma_u = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     fitted, uncertainty, identified, at_bound = {}, {}, {}, {}
     for p in params:
-        fitted[p.name] = p.from_internal(u_best[names.index(p.name)])
+        fitted[p.name] = held.get(p.name, p.from_internal(u_best[names.index(p.name)]))
         identified[p.name] = p.name not in held
         uncertainty[p.name] = None
     for j, p in enumerate(free):
