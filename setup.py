@@ -28,6 +28,8 @@ setup(
         # the rclpy stack from PyPI; leave it out where a sourced ROS 2 provides rclpy
         'ros': ROS,
         'fem': ['scikit-fem', 'meshio'],
+        # sweeps and fits on a Dask cluster (inertial-slider sweep/fit --scheduler)
+        'dask': ['dask[distributed]'],
         'test': ['pytest', 'flake8', 'pydocstyle', 'ros-ament-flake8', 'ros-ament-pep257',
                  'colcon-core', 'colcon-ros'],
     },

@@ -8,8 +8,8 @@ For each hidden parameter set, a 20-row table (5 amplitudes x 4 drop times, dire
 from the device file's values and identifies mu_static, mu_kinetic, damping_ratio and
 stribeck_velocity. Printed: the recovery table (hidden, fitted, 1-sigma, deviation in
 sigma), the prediction error on rows left out of the fit (other amplitudes, the other
-direction), the fit's wall time, and its runs per second against the same runs done
-serially in this process (the baseline).
+direction), the fit's wall time, and its runs per second against the same runs on one
+single-threaded worker process (the baseline).
 """
 
 import argparse
@@ -23,8 +23,8 @@ sys.path.insert(0, os.path.dirname(HERE))
 
 import numpy as np  # noqa: E402
 
-from inertial_slider_ros.studies.executor import SerialExecutor, make_executor  # noqa: E402
-from inertial_slider_ros.studies.fit import fit, predict, synthetic_rows  # noqa: E402
+from inertial_slider_ros.studies.executor import ProcessExecutor, make_executor  # noqa: E402
+from inertial_slider_ros.studies.fit import Row, fit, predict, synthetic_rows  # noqa: E402
 
 PARAMS = ["mu_static", "mu_kinetic", "damping_ratio", "stribeck_velocity"]
 HIDDEN = [
@@ -80,11 +80,13 @@ def main(argv=None):
         executor.map(abs, list(range(2 * executor.workers)))     # workers up before timing
         for i, hidden in enumerate(HIDDEN):
             out["sets"].append(one(args.config, hidden, executor, args.cycles, seed=i + 1))
-    # baseline: the same kind of runs, serially in this process
-    rows = synthetic_rows(args.config, HIDDEN[0], FIT_ROWS[:1], args.cycles)
-    start = time.perf_counter()
-    predict(args.config, [rows[0]] * 20, args.cycles, SerialExecutor(), HIDDEN[0])
-    out["serial_runs_per_s"] = 20 / (time.perf_counter() - start)
+    # baseline: the fit's runs on one single-threaded worker process
+    with ProcessExecutor(1) as one_worker:
+        one_worker.map(abs, [0, 1])
+        rows = [Row(dict(c), 0.0) for c in FIT_ROWS] * 4
+        start = time.perf_counter()
+        predict(args.config, rows, args.cycles, one_worker, HIDDEN[0])
+        out["serial_runs_per_s"] = len(rows) / (time.perf_counter() - start)
     if args.json:
         print(json.dumps(out, indent=1))
         return 0
@@ -104,7 +106,8 @@ def main(argv=None):
               f"{s['held_out_max_error'] * 100:.3f} %)")
         print(f"  fit time {s['fit_wall_time_s']:.1f} s, {s['runs']} runs, "
               f"{s['runs_per_s']:.1f} runs/s ({s['runs_per_s'] / out['serial_runs_per_s']:.2f}"
-              f" x the serial rate of {out['serial_runs_per_s']:.1f} runs/s in this process)")
+              f" x the rate of one worker process,"
+              f" {out['serial_runs_per_s']:.1f} runs/s)")
     return 0
 
 

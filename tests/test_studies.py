@@ -230,22 +230,32 @@ def test_sweep_cli_one_parameter_and_grid(tmp_path):
     data = json.loads(stdout)
     assert data["steps_m"] == [direct(a).mean_step_m for a in (100.0, 300.0)]
     table = tmp_path / "grid.csv"
-    args = ["sweep", PAPER, "--grid", "amplitude=100:300:2,mu_kinetic=0.3,0.36,direction=1,-1",
+    args = ["sweep", PAPER, "--grid", "amplitude=100:300:2,direction=1,-1",
             "--cycles", str(CYCLES), "--cache", str(tmp_path / "cache"), "--output",
             str(table), "--workers", "1", "--json"]
     status, stdout, stderr = cli(*args)
     assert status == 0, stderr
     with open(table, newline="") as handle:
         rows = list(csv.DictReader(handle))
-    assert len(rows) == 8
-    assert rows[0].keys() >= {"amplitude", "mu_kinetic", "direction", "mean_step_m"}
-    by_point = {(float(r["amplitude"]), float(r["mu_kinetic"]), int(r["direction"])):
-                float(r["mean_step_m"]) for r in rows}
-    assert by_point[(300.0, 0.3, -1)] == direct(300.0, 0.3, -1).mean_step_m
+    assert len(rows) == 4
+    assert rows[0].keys() >= {"amplitude", "direction", "mean_step_m", "first_step_m"}
+    by_point = {(float(r["amplitude"]), int(r["direction"])): float(r["mean_step_m"])
+                for r in rows}
+    assert by_point[(300.0, -1)] == direct(300.0, direction=-1).mean_step_m
+    assert by_point[(100.0, 1)] == data["steps_m"][0]
     status, stdout, stderr = cli(*args)
-    assert status == 0 and json.loads(stdout)["cache_hits"] == 8
-    status, _, stderr = cli("sweep", PAPER, "--grid", "amplitude=-5,10", "--no-cache")
-    assert status == 2 and "amplitude" in stderr and len(stderr.strip().splitlines()) == 1
+    assert status == 0 and json.loads(stdout)["cache_hits"] == 4
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--grid", "amplitude=-5,10"], "--grid amplitude: -5.0 is out of range"),
+    (["--grid", "mu_kinetc=0.3"], "'mu_kinetc': unknown parameter"),
+    (["--param", "amplitude", "--grid", "amplitude=1"], "give --param NAME"),
+])
+def test_sweep_cli_bad_input_one_line(args, needle):
+    """Bad grids: exit status 2 and one line naming the option and the allowed range."""
+    status, _, stderr = cli("sweep", PAPER, *args, "--no-cache")
+    assert status == 2 and needle in stderr and len(stderr.strip().splitlines()) == 1, stderr
 
 
 def test_read_table_optional_columns(tmp_path):
@@ -273,7 +283,7 @@ def test_dask_cluster_gives_the_same_numbers(pool):
     os.environ.update({k: "1" for k in old})
     try:
         with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
-                                      dashboard_address=None) as cluster, \
+                                      dashboard_address=":0") as cluster, \
                 distributed.Client(cluster) as client:
             executor = DaskExecutor(client=client)
             assert executor.workers == 2

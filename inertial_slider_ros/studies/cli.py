@@ -34,9 +34,11 @@ def _log(args):
     return lambda text: print(text, file=sys.stderr, flush=True)
 
 
-def _executor(args):
+def _executor(args, lines=False):
     from .executor import make_executor
-    return make_executor(getattr(args, "scheduler", None), getattr(args, "workers", None))
+    executor = make_executor(getattr(args, "scheduler", None), getattr(args, "workers", None))
+    executor.progress_lines = lines     # the fit logs a line per evaluation instead
+    return executor
 
 
 def _parse_bounds(text):
@@ -157,7 +159,7 @@ def cmd_sweep(args):
     cache = None if args.no_cache else ResultCache(args.cache or default_cache_dir())
     log = _log(args)
     n_points = int(np.prod([len(v) for v in axes.values()]))
-    with _executor(args) as executor:
+    with _executor(args, lines=not args.json) as executor:
         if log and n_points > 1:
             log(f"sweep: {n_points} points on {executor.describe()}"
                 + (f", cache {cache.folder}" if cache else ""))
@@ -193,6 +195,10 @@ def cmd_sweep(args):
         print(json.dumps({"axes": axes, "rows": result.rows(), "shape": shape,
                           "friction": friction, "cache_hits": result.cache_hits,
                           "output": args.output}))
+    elif args.output and len(steps) > 100:
+        print(f"{len(steps)} points written to {args.output}: mean step "
+              f"{min(steps) * 1e9:.4f} .. {max(steps) * 1e9:.4f} nm "
+              f"({result.cache_hits} from the cache)")
     else:
         names = list(axes)
         print(" ".join(f"{n:>14s}" for n in names) + f" {'step (nm)':>12s}")
@@ -234,8 +240,8 @@ def _where(p, positive_int):
                    help="local worker processes (default: all CPUs), or Dask workers of a "
                         "local cluster")
     p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="run on a dask.distributed cluster (tcp://host:8786), or 'local' "
-                        "for one on this machine")
+                   help="run on a dask.distributed cluster: its address (tcp://host:8786) "
+                        "or scheduler file (.json), or 'local' for one on this machine")
 
 
 def _finite_positive(finite_float):

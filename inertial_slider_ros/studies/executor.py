@@ -14,6 +14,8 @@ new worker process loads the compiled kernel once).
 
 import multiprocessing
 import os
+import sys
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from ..physics.config import ConfigError
@@ -44,18 +46,51 @@ class _single_threaded_children:
         return False
 
 
+class _LineProgress:
+    """Progress as a line every tenth of the work (for logs, where a bar cannot redraw)."""
+
+    def __init__(self, total, label):
+        self.total, self.label, self.done, self.next = total, label, 0, 0.1
+        self.start = time.perf_counter()
+
+    def update(self, n=1):
+        self.done += n
+        if self.done >= self.next * self.total or self.done >= self.total:
+            while self.next * self.total <= self.done:
+                self.next += 0.1
+            elapsed = time.perf_counter() - self.start
+            sys.stderr.write(f"{self.label}: {self.done}/{self.total} in {elapsed:.1f} s\n")
+            sys.stderr.flush()
+
+
+def _bar(executor, total, label):
+    """A progress bar on a terminal; lines in a log if the executor asks for them."""
+    if label and executor.progress_lines and not sys.stderr.isatty() and total > 1:
+        return _LineProgress(total, label)
+    return Progress(total, label or "", enabled=None if label else False)
+
+
 def _ready(_):
     return os.getpid()
+
+
+def _report(on_result, chunks, index, results):
+    """Call ``on_result`` with the item indices of one finished chunk."""
+    if on_result is not None:
+        first = sum(len(c) for c in chunks[:index])
+        for k, result in enumerate(results):
+            on_result(first + k, result)
 
 
 def _apply_chunk(fn, chunk):
     return [fn(item) for item in chunk]
 
 
-def _chunks(items, workers, per_worker=4):
+def _chunks(items, workers, per_worker=4, largest=32):
+    """A few chunks per worker (fewer round trips), none so large that progress stalls."""
     if not items:
         return []
-    size = max(1, -(-len(items) // (max(workers, 1) * per_worker)))
+    size = min(largest, max(1, -(-len(items) // (max(workers, 1) * per_worker))))
     return [items[i:i + size] for i in range(0, len(items), size)]
 
 
@@ -64,14 +99,21 @@ class Executor:
 
     workers = 1
     name = "serial"
+    progress_lines = False    #: print progress lines when stderr is not a terminal
 
-    def map(self, fn, items, label=None):
-        """``[fn(item) for item in items]``, with a progress bar when ``label`` is given."""
+    def map(self, fn, items, label=None, on_result=None):
+        """``[fn(item) for item in items]``, with a progress bar when ``label`` is given.
+
+        ``on_result(index, result)`` is called as each result arrives (in any order), so
+        that a long sweep can store what it has before it ends.
+        """
         items = list(items)
-        bar = Progress(len(items), label or "", enabled=None if label else False)
+        bar = _bar(self, len(items), label)
         out = []
-        for item in items:
+        for index, item in enumerate(items):
             out.append(fn(item))
+            if on_result is not None:
+                on_result(index, out[-1])
             bar.update()
         return out
 
@@ -106,11 +148,11 @@ class ProcessExecutor(Executor):
         self.workers = int(workers or os.cpu_count() or 1)
         self._pool = None
 
-    def map(self, fn, items, label=None):
+    def map(self, fn, items, label=None, on_result=None):
         """Run the chunks in the pool; results in item order."""
         items = list(items)
         if len(items) <= 1:
-            return Executor.map(self, fn, items, label)
+            return Executor.map(self, fn, items, label, on_result)
         if self._pool is None:
             # spawned (not forked) workers, so that they start with one BLAS thread each
             with _single_threaded_children():
@@ -118,12 +160,13 @@ class ProcessExecutor(Executor):
                     max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"))
                 list(self._pool.map(_ready, range(self.workers)))   # start them all now
         chunks = _chunks(items, self.workers)
-        bar = Progress(len(items), label or "", enabled=None if label else False)
+        bar = _bar(self, len(items), label)
         futures = {self._pool.submit(_apply_chunk, fn, c): i for i, c in enumerate(chunks)}
         parts = [None] * len(chunks)
         for future in as_completed(futures):
             index = futures[future]
             parts[index] = future.result()
+            _report(on_result, chunks, index, parts[index])
             bar.update(len(chunks[index]))
         return [r for part in parts for r in part]
 
@@ -153,8 +196,10 @@ class DaskExecutor(Executor):
                 with _single_threaded_children():
                     self._cluster = LocalCluster(
                         n_workers=int(workers or os.cpu_count() or 1), threads_per_worker=1,
-                        processes=True, dashboard_address=None)
+                        processes=True, dashboard_address=":0")
                 client = Client(self._cluster)
+            elif address.endswith(".json") and os.path.isfile(address):
+                client = Client(scheduler_file=address, timeout="20s")   # dask-scheduler file
             else:
                 try:
                     client = Client(address, timeout="20s")
@@ -165,20 +210,21 @@ class DaskExecutor(Executor):
         self.workers = max(1, sum(w.get("nthreads", 1) for w in
                                   client.scheduler_info().get("workers", {}).values()))
 
-    def map(self, fn, items, label=None):
+    def map(self, fn, items, label=None, on_result=None):
         """Submit the chunks as tasks; gather in item order."""
         from distributed import as_completed as dask_completed
         items = list(items)
         if not items:
             return []
         chunks = _chunks(items, self.workers)
-        bar = Progress(len(items), label or "", enabled=None if label else False)
+        bar = _bar(self, len(items), label)
         futures = self.client.map(_apply_chunk, [fn] * len(chunks), chunks, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         parts = [None] * len(chunks)
         for future in dask_completed(futures):
             i = index[future.key]
             parts[i] = future.result()
+            _report(on_result, chunks, i, parts[i])
             bar.update(len(chunks[i]))
         return [r for part in parts for r in part]
 

@@ -118,11 +118,14 @@ def run_configs(configs, cycles, executor, cache=None, label=None):
             todo.append(i)
         else:
             results[i] = hit
-    fresh = executor.map(run_point, [(configs[i], cycles) for i in todo], label=label)
-    for i, result in zip(todo, fresh):
-        results[i] = result
+
+    def store(k, result):            # as results arrive: an interrupted sweep keeps them
+        results[todo[k]] = result
         if cache is not None:
-            cache.put(keys[i], result)
+            cache.put(keys[todo[k]], result)
+
+    executor.map(run_point, [(configs[i], cycles) for i in todo], label=label,
+                 on_result=store)
     return results
 
 
@@ -275,6 +278,9 @@ def plot_grid(path, sweep, title):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     names = list(sweep.axes)
+    if (len(names) == 2 and "shape" not in names
+            and min(len(v) for v in sweep.axes.values()) > 8):
+        return _plot_map(path, sweep, title, plt)
     first = names[0]
     others = names[1:]
     groups = {}
@@ -299,6 +305,24 @@ def plot_grid(path, sweep, title):
     if others:
         ax.legend(fontsize=7, title=(f"first 12 of {len(groups)}" if len(groups) > 12 else None))
     ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _plot_map(path, sweep, title, plt):
+    """Two dense numeric axes: the step as a colour map."""
+    (xn, xs), (yn, ys) = sweep.axes.items()
+    steps = np.array(sweep.steps_m).reshape(len(xs), len(ys)).T * 1e9
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    mesh = ax.pcolormesh(xs, ys, steps, shading="nearest", cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label="mean step per period (nm)")
+    for name, values, axis in ((xn, xs, "x"), (yn, ys, "y")):
+        unit = lookup(name).unit
+        getattr(ax, f"set_{axis}label")(f"{name} ({unit})" if unit else name)
+        if all(v > 0 for v in values) and _spans_decades(values):
+            getattr(ax, f"set_{axis}scale")("log")
+    ax.set_title(f"{title}: {len(sweep.points)} points", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
