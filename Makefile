@@ -11,7 +11,7 @@ $(STAMP): setup.py setup.cfg package.xml tools/build_interfaces.py $(IFACE)/pack
 		$(IFACE)/CMakeLists.txt $(wildcard $(IFACE)/msg/*.msg $(IFACE)/srv/*.srv $(IFACE)/action/*.action)
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[ros,interfaces,fem,test]'
+	$(PY) -m pip install --quiet -e '.[ros,interfaces,fem,dask,test]'
 	$(PY) tools/build_interfaces.py
 	touch $(STAMP)
 

@@ -44,6 +44,8 @@ setup(
         'ros': ROS,
         'interfaces': INTERFACES,
         'fem': ['meshio'],
+        # sweeps and fits on a Dask cluster (inertial-slider sweep/fit --scheduler)
+        'dask': ['dask[distributed]'],
         'test': ['pytest', 'hypothesis', 'flake8', 'pydocstyle', 'ros-ament-flake8',
                  'ros-ament-pep257',
                  'colcon-core', 'colcon-ros', 'colcon-cmake',

@@ -1,8 +1,9 @@
-"""Command line: ``inertial-slider simulate | compare | sweep | fem | move | ...``.
+"""Command line: ``inertial-slider simulate | compare | sweep | fit | fem | move | ...``.
 
 Offline runs of the physics core (no ROS needed); the closed-loop commands (move,
-target-sweep, record, plot) are in :mod:`inertial_slider_ros.cli.control`, the plots
-in :mod:`inertial_slider_ros.cli.plots`. ``--help`` on
+target-sweep, record, plot) are in :mod:`inertial_slider_ros.cli.control`, the sweeps and
+fits in :mod:`inertial_slider_ros.studies.cli`, the plots in
+:mod:`inertial_slider_ros.cli.plots`. ``--help`` on
 every command; bad input exits with status 2 and one line that names the key or option
 and the allowed range.
 """
@@ -12,22 +13,13 @@ import json
 import math
 import sys
 
-import numpy as np
-
 from ..physics.config import ConfigError, load_config
 from ..physics.friction import MODELS
 from ..physics.run import run_many, simulate
 from ..physics.waveforms import SHAPES
+from ..studies.cli import add_commands as add_study_commands
 from .control import add_commands, protect_negative_numbers
-from .plots import plot_parameter_sweep, plot_steps, plot_trace
-
-#: Sweep parameters: (config change, label, unit scale for plots, default range).
-SWEEPS = {
-    "amplitude": ("waveform amplitude", "V", 1.0, (0.5, 300.0, 16, True)),
-    "drop_time": ("drop time", "us", 1e6, (1e-6, 3e-3, 16, True)),
-    "rise_time": ("rise time", "ms", 1e3, (0.5e-3, 50e-3, 12, True)),
-    "slider_mass": ("slider mass", "g", 1e3, (1e-5, 5e-3, 12, True)),
-}
+from .plots import plot_steps, plot_trace
 
 
 class CliError(Exception):
@@ -126,54 +118,6 @@ def cmd_compare(args):
     return 0
 
 
-def _sweep_values(args):
-    label, unit, scale, (lo, hi, n, log) = SWEEPS[args.param]
-    if args.values:
-        try:
-            values = [float(v) for v in args.values.split(",")]
-        except ValueError:
-            raise CliError(f"--values: {args.values!r} must be comma-separated numbers") from None
-    else:
-        lo = args.start if args.start is not None else lo
-        hi = args.stop if args.stop is not None else hi
-        n = args.points or n
-        if not (lo > 0 and hi > lo):
-            raise CliError(f"--start/--stop: need 0 < start < stop (got {lo}, {hi})")
-        values = list(np.geomspace(lo, hi, n) if log else np.linspace(lo, hi, n))
-    if any(not math.isfinite(v) or v <= 0 for v in values):
-        raise CliError("--values: every value must be finite and > 0")
-    return values
-
-
-def sweep_configs(config, param, values):
-    """One config per value of the swept parameter."""
-    if param == "slider_mass":
-        return [config.with_slider_mass(v) for v in values]
-    return [config.with_waveform(**{param: v}) for v in values]
-
-
-def cmd_sweep(args):
-    """Step size against one parameter, with a plot."""
-    config = _load(args)
-    values = _sweep_values(args)
-    configs = sweep_configs(config, args.param, values)
-    results = run_many(configs, args.cycles, progress=None if args.json else f"sweep {args.param}")
-    steps = [r.mean_step_m for r in results]
-    label, unit, scale, _ = SWEEPS[args.param]
-    if args.json:
-        print(json.dumps({"param": args.param, "values": values, "steps_m": steps,
-                          "shape": config.waveform.shape, "friction": config.friction.model}))
-    else:
-        print(f"{'%s (%s)' % (label, unit):>22s} {'step (nm)':>12s}")
-        for v, s in zip(values, steps):
-            print(f"{v * scale:22.6g} {s * 1e9:12.4f}")
-    if args.plot:
-        plot_parameter_sweep(args.plot, values, steps, label, unit, scale,
-                             f"{config.waveform.shape} drive, {config.friction.model} friction",
-                             symlog=args.param == "amplitude")
-    return 0
-
-
 def cmd_fem(args):
     """Build, validate and reduce the FEM models; write the plant file."""
     try:
@@ -209,16 +153,6 @@ def build_parser():
     common(p, 5)
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("sweep", help="step size against one parameter")
-    common(p, 4)
-    p.add_argument("--param", choices=sorted(SWEEPS), required=True, help="what to sweep")
-    p.add_argument("--values", help="comma-separated values in SI units")
-    p.add_argument("--start", type=_finite_float, help="first value (SI), log-spaced range")
-    p.add_argument("--stop", type=_finite_float, help="last value (SI)")
-    p.add_argument("--points", type=_positive_int, help="number of values in the range")
-    p.add_argument("--shape", choices=SHAPES, help="override the waveform shape")
-    p.set_defaults(func=cmd_sweep)
-
     p = sub.add_parser("fem", help="build, validate and reduce the FEM models")
     p.add_argument("--mesh", choices=("coarse", "paper", "fine"), default="paper",
                    help="mesh density (paper: 50 x 50 x 8 hexahedra on the plate)")
@@ -233,6 +167,7 @@ def build_parser():
                         "that carry the voltage-to-contact path)")
     p.set_defaults(func=cmd_fem)
     add_commands(sub, _finite_float, _positive_int)
+    add_study_commands(sub, _finite_float, _positive_int)
     return parser
 
 

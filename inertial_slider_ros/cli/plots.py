@@ -57,23 +57,6 @@ def plot_trace(path, result, config):
     _save(fig, path)
 
 
-def plot_parameter_sweep(path, values, steps, label, unit, scale, title, symlog=False):
-    """Step per period against one swept parameter (log axis); symlog for the steps."""
-    _, plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    ax.plot(np.array(values) * scale, np.array(steps) * 1e9, "o-")
-    ax.set_xscale("log")
-    if symlog:
-        # steps span four decades and turn slightly negative below the threshold
-        ax.set_yscale("symlog", linthresh=0.1)
-    ax.axhline(0.0, color="0.6", lw=0.8)
-    ax.set_xlabel(f"{label} ({unit})")
-    ax.set_ylabel("step per period (nm)")
-    ax.set_title(title, fontsize=10)
-    ax.grid(alpha=0.3)
-    _save(fig, path)
-
-
 def plot_target_sweep(path, results, tolerance, title, others=None, label="offline core",
                       others_label="over DDS"):
     """Final error and settling time against target distance, both directions.
