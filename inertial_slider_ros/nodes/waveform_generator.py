@@ -154,7 +154,7 @@ class WaveformGenerator(ParameterNode):
         if now is None:
             return
         if self.last_now is not None and now < self.last_now - 1e-3:
-            self.wall0 = None           # the clock went back (a reset): start afresh
+            self.wall0, self.sent = None, 0     # the clock went back (a reset): afresh
         self.last_now = now
         fs = self.values["sample_rate"]
         if self.wall0 is None:
