@@ -11,6 +11,7 @@ import math
 import os
 import time
 
+import numpy as np
 import pytest
 import yaml
 
@@ -224,3 +225,39 @@ def test_recorder_stores_live_topics(tmp_path):
         talker.destroy_node()
         listener.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def test_demo_bag_holds_the_steps_the_demo_printed(tmp_path):
+    """make demo's open-loop part (shortened) writes out/demo.mcap; rosbags, a reader
+    independent of ours and of rclpy, reads its joint states and diagnostics back, and the
+    steps in it are the ones the demo printed."""
+    import re
+    import subprocess
+    import sys
+    rosbags = pytest.importorskip("rosbags.highlevel")
+    from rosbags.typesys import Stores, get_typestore
+    from inertial_slider_ros.control.recording import steps_from_positions
+    proc = subprocess.run([sys.executable, "-m", "inertial_slider_ros.cli.demo", "--seconds",
+                           "2", "--warmup", "0.5", "--skip-closed-loop", "--out",
+                           str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    printed = float(re.search(r"mean step \(nm\)\s+([-\d.]+)", proc.stdout).group(1))
+    periods = int(re.search(r"periods\s+(\d+)", proc.stdout).group(1))
+    store = get_typestore(Stores.ROS2_KILTED)
+    states, diagnostics = [], 0
+    with rosbags.AnyReader([tmp_path / "demo.mcap"], default_typestore=store) as reader:
+        topics = {c.topic: c for c in reader.connections}
+        assert {"/slider/joint_states", "/diagnostics"} <= set(topics)
+        for conn, _, raw in reader.messages(connections=reader.connections):
+            if conn.topic == "/slider/joint_states":
+                msg = reader.deserialize(raw, conn.msgtype)
+                states.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9,
+                               msg.position[0], msg.position[1]))
+            elif conn.topic == "/diagnostics":
+                diagnostics += 1
+    assert diagnostics >= 1
+    data = np.array(sorted(states))
+    keep = data[:, 0] >= data[0, 0] + 0.5
+    steps = steps_from_positions(data[keep, 1], data[keep, 2])
+    assert abs(steps.size - periods) <= 1
+    assert np.mean(steps) * 1e9 == pytest.approx(printed, rel=5e-3)

@@ -188,8 +188,9 @@ def test_closed_loop_faster_than_real_time(tmp_path):
 
 
 def test_example_client_moves_the_slider(tmp_path):
-    """examples/move_client.py, the pattern a user's own node follows, against the real
-    nodes: two moves on target; a refused target is reported, exit status 1."""
+    """examples/move_client.py, the action client a user's own node follows, against the
+    real nodes: two moves on target with feedback; a goal beyond the travel is rejected,
+    exit status 1."""
     import sys
     domain = _BASE_DOMAIN + 1
     env = ros_environment(domain)
@@ -204,5 +205,6 @@ def test_example_client_moves_the_slider(tmp_path):
         stopped = stop_nodes(procs)
     assert good.returncode == 0, good.stdout + good.stderr
     assert good.stdout.count("on_target") == 2
-    assert bad.returncode == 1 and "refused" in bad.stdout
+    assert " 0 feedback" not in good.stdout and "feedback messages" in good.stdout
+    assert bad.returncode == 1 and "rejected" in bad.stdout
     assert [code for code, _ in stopped] == [0, 0]

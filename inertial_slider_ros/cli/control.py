@@ -119,13 +119,20 @@ def cmd_record(args):
     print(f"[record] waiting for slider/joint_states, then recording {args.duration:g} s "
           "(Ctrl-C stops early) ...", file=sys.stderr, flush=True)
     recording = Recording()
+    bag = args.output if args.output.endswith(".mcap") else None
     try:
-        record_topics(args.duration, recording=recording)
+        record_topics(args.duration, recording=recording, bag=bag)
     except KeyboardInterrupt:
         pass                                   # keep what was recorded
     if not recording.states:
         raise ValueError("nothing recorded: no message on slider/joint_states (is slider_sim "
                          f"running on ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}?)")
+    if bag:
+        from ..harness.bag import bag_info
+        info = bag_info(bag)
+        print(f"{bag} (rosbag2 MCAP): " + ", ".join(
+            f"{topic} {c['count']}" for topic, c in sorted(info["channels"].items())))
+        return 0
     rows = recording.rows()
     write_recording(args.output, rows, {"title": "recorded over ROS 2 topics",
                                         "source": "inertial-slider record",
@@ -183,7 +190,9 @@ def add_commands(sub, finite_float, positive_int):
     p.set_defaults(func=cmd_target_sweep)
 
     p = sub.add_parser("record", help="record the topics of a running ROS experiment")
-    p.add_argument("output", metavar="FILE.csv|FILE.npz")
+    p.add_argument("output", metavar="FILE.mcap|FILE.csv|FILE.npz",
+                   help=".mcap: a rosbag2 MCAP bag of the topics (ros2 bag reads it); "
+                   ".csv/.npz: the recording table")
     p.add_argument("--duration", type=finite_float, default=10.0,
                    help="seconds to record from the first joint state (default 10)")
     p.add_argument("--domain-id", dest="domain_id", type=int, help="ROS_DOMAIN_ID to join")

@@ -30,11 +30,15 @@ def main(argv=None):
     parser.add_argument("--seconds", type=float, default=8.0, help="recording length")
     parser.add_argument("--warmup", type=float, default=1.5,
                         help="plant seconds left out at the start (stream settling)")
-    parser.add_argument("--plot", default=os.path.join(OUT, "demo.png"))
+    parser.add_argument("--out", default=OUT, help="folder for the plots, the recordings "
+                        "(out/demo.mcap) and the node logs (default ./out)")
+    parser.add_argument("--plot", help="the open-loop plot (default OUT/demo.png)")
     parser.add_argument("--skip-closed-loop", action="store_true",
                         help="only the open-loop part")
     args = parser.parse_args(argv)
-    from ..harness.experiments import run_topic_experiment
+    args.plot = args.plot or os.path.join(args.out, "demo.png")
+    from ..harness.experiments import (LOCKSTEP_GEN_ARGS, LOCKSTEP_SIM_ARGS,
+                                       run_topic_experiment)
 
     config_path = default_config_path()
     config = load_config(config_path)
@@ -50,10 +54,18 @@ def main(argv=None):
             bar.update(now - state["done"])
             state["done"] = now
 
-    log_dir = OUT
+    log_dir = args.out
     os.makedirs(log_dir, exist_ok=True)
+    bag = os.path.join(log_dir, "demo.mcap")
+    if os.path.exists(bag):
+        os.remove(bag)
+    # lock step: plant time waits for the stream rather than running on without it, so a
+    # busy machine slows the demo down (the plant/wall line says by how much) but does
+    # not change its physics
     recording, stopped = run_topic_experiment(args.seconds + args.warmup, domain,
-                                              log_dir=log_dir, progress=progress)
+                                              log_dir=log_dir, progress=progress, bag=bag,
+                                              sim_args=LOCKSTEP_SIM_ARGS,
+                                              gen_args=LOCKSTEP_GEN_ARGS)
     data = recording.array()
     steps = recording.steps(skip_s=args.warmup)
     if steps.size < 3:
@@ -81,6 +93,10 @@ def main(argv=None):
     plot_demo(args.plot, data, f"{config.waveform.shape} drive over DDS: mean step "
               f"{topic_mean * 1e9:.2f} nm ({rel * 100:+.3f} % vs offline)")
     print(f"plot: {args.plot}")
+    from ..harness.bag import bag_info
+    info = bag_info(bag)
+    print(f"bag: {bag} (rosbag2 MCAP): " + ", ".join(
+        f"{topic} {c['count']}" for topic, c in sorted(info["channels"].items())))
     ok = abs(rel) < 0.01
     if not args.skip_closed_loop:
         ok = closed_loop(config, domain + 1, log_dir) and ok

@@ -27,18 +27,33 @@ LOCKSTEP_SIM_ARGS = ("-p", "underrun:=wait", "-p", "wait_timeout:=60.0",
 LOCKSTEP_GEN_ARGS = ("-p", "use_sim_time:=true")
 
 
+#: What a bag of an experiment holds: (topic, message class, QoS).
+def bag_topics():
+    """The topics :func:`run_topic_experiment` writes to a bag, with their QoS."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    return [(api.TOPIC_JOINT_STATES, JointState, api.RECORDER_QOS),
+            (api.TOPIC_DIAGNOSTICS, DiagnosticArray, 100),
+            (api.TOPIC_MONITOR, Float64MultiArray, api.RECORDER_QOS)]
+
+
 def run_topic_experiment(duration, domain_id, sim_args=(), gen_args=(), log_dir=None,
-                         progress=None, plant_time=False, timeout=300.0):
+                         progress=None, plant_time=False, timeout=300.0, bag=None):
     """Start both nodes, record ``duration`` s after the first state arrives, stop them.
 
     ``duration`` is wall time, or plant time (the states' stamps) with ``plant_time``,
-    within ``timeout`` wall seconds. Returns (recording, [(exit code, stop seconds)] for
+    within ``timeout`` wall seconds. ``bag``: also write the topics of :func:`bag_topics`
+    to this rosbag2 MCAP file. Returns (recording, [(exit code, stop seconds)] for
     slider_sim and waveform_generator).
     """
+    from .bag import BagRecorder, BagWriter
     env = ros_environment(domain_id)
     recording = Recording()
     procs = start_nodes(env, sim_args, gen_args, log_dir)
     graph = Graph("experiment_recorder", recording, domain_id)
+    writer = BagWriter(bag) if bag else None
+    bag_recorder = BagRecorder(graph.node, writer, bag_topics()) if writer else None
     try:
         start = time.monotonic()
         first = None
@@ -56,6 +71,10 @@ def run_topic_experiment(duration, domain_id, sim_args=(), gen_args=(), log_dir=
                 break
     finally:
         stopped = stop_nodes(procs)
+        if bag_recorder is not None:
+            graph.spin_for(0.2)             # what is still in flight
+            bag_recorder.destroy()
+            writer.close()
         graph.close()
     return recording, stopped
 
@@ -164,18 +183,30 @@ def run_closed_loop_over_topics(targets, domain_id, hold_time=0.3, sim_args=(),
     return moves, recording, stopped
 
 
-def record_topics(duration, domain_id=None, wait=60.0, recording=None):
+def record_topics(duration, domain_id=None, wait=60.0, recording=None, bag=None):
     """Record the topics of a running experiment for ``duration`` s from the first state.
 
     Waits up to ``wait`` s for the first message on slider/joint_states (a simulator that
     is still starting), then records ``duration`` s of wall-clock time into
-    ``recording`` (a new :class:`Recording` if None), which it returns.
+    ``recording`` (a new :class:`Recording` if None), which it returns; with ``bag``, the
+    topics of :func:`bag_topics` (and the controller's) also go to that MCAP file.
     """
+    from .bag import BagRecorder, BagWriter
     recording = Recording() if recording is None else recording
     graph = Graph("experiment_recorder", recording, domain_id)
+    writer = BagWriter(bag) if bag else None
+    bag_recorder = None
+    if writer is not None:
+        from std_msgs.msg import String
+        topics = bag_topics() + [(api.TOPIC_ACTIVE_TARGET, Float64, api.LATCHED_QOS),
+                                 (api.TOPIC_CONTROLLER_STATE, String, api.LATCHED_QOS)]
+        bag_recorder = BagRecorder(graph.node, writer, topics)
     try:
         if graph.spin_for(wait, lambda: bool(recording.states)):
             graph.spin_for(duration)
     finally:
+        if bag_recorder is not None:
+            bag_recorder.destroy()
+            writer.close()
         graph.close()
     return recording

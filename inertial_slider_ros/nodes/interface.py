@@ -9,6 +9,7 @@ import array
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from inertial_slider_interfaces.msg import VoltageChunk
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
@@ -18,7 +19,8 @@ from ..physics.drive import DEFAULT_SAMPLE_RATE
 __all__ = ["DEFAULT_SAMPLE_RATE"]  # re-exported: the stream rate both ends share
 
 # -- names ------------------------------------------------------------------------------------
-TOPIC_WAVEFORM = "piezo/voltage_waveform"     # Float64MultiArray: the sample stream (V)
+TOPIC_CHUNKS = "piezo/voltage_chunks"         # VoltageChunk: the sample stream (V)
+TOPIC_WAVEFORM = "piezo/voltage_waveform"     # Float64MultiArray: the same, first layout
 TOPIC_VOLTAGE = "piezo/voltage"               # Float64: a held set-point (V)
 TOPIC_JOINT_STATES = "slider/joint_states"    # JointState: slider and plate
 TOPIC_MONITOR = "slider/monitor"              # Float64MultiArray: rows of MONITOR_COLUMNS
@@ -30,6 +32,8 @@ TOPIC_CONTROLLER_STEPS = "position_controller/steps"         # Int64: open-loop 
 TOPIC_CONTROLLER_STATE = "position_controller/state"         # String, latched
 TOPIC_ACTIVE_TARGET = "position_controller/active_target"    # Float64, latched
 TOPIC_INPUT_REFUSED = "slider/input_refused"  # String: "<node>: <reason>" of a refused driver
+TOPIC_JOINT_COMMANDS = "joint_commands"       # JointState: position targets by joint name
+ACTION_MOVE_TO = "move_to"                    # inertial_slider_interfaces/action/MoveTo
 SERVICE_RESET = "slider/reset"                # std_srvs/Trigger
 SERVICE_CANCEL = "position_controller/cancel"  # std_srvs/Trigger
 
@@ -82,6 +86,27 @@ def decode_chunk(msg):
         raise ValueError("layout size does not match the data length")
     final = bool(layout) and layout[0].label == BURST_END_LABEL
     return msg.data, final
+
+
+def encode_voltage_chunk(samples, final=False, sample_rate=DEFAULT_SAMPLE_RATE,
+                         stamp=None) -> VoltageChunk:
+    """A stream chunk as inertial_slider_interfaces/VoltageChunk."""
+    msg = VoltageChunk()
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.header.frame_id = JOINT_NAMES[1]
+    msg.sample_rate = float(sample_rate)
+    msg.samples = array.array("d", np.ascontiguousarray(samples, dtype=float).tobytes())
+    msg.end_of_burst = bool(final)
+    return msg
+
+
+def decode_voltage_chunk(msg, sample_rate):
+    """(samples, final) of a VoltageChunk; ValueError if its rate is not ``sample_rate``."""
+    if not msg.sample_rate == sample_rate:
+        raise ValueError(f"chunk at {msg.sample_rate:g} Hz, the amplifier plays "
+                         f"{sample_rate:g} Hz")
+    return msg.samples, msg.end_of_burst
 
 
 # -- the monitor ------------------------------------------------------------------------------

@@ -1,11 +1,15 @@
 """``position_controller``: closed-loop moves and open-loop stepping over ROS 2 topics.
 
-Subscribes ``slider/target`` (std_msgs/Float64, m: move there in closed loop),
+Serves the action ``move_to`` (inertial_slider_interfaces/MoveTo: goal accepted or
+rejected, feedback while it moves, result with error, settling time, steps and outcome;
+cancel stops the move). Subscribes ``slider/target`` (std_msgs/Float64, m: move there in
+closed loop), ``joint_commands`` (sensor_msgs/JointState: position targets by joint name,
+as ros2_control's topic-based hardware interfaces send them),
 ``position_controller/steps`` (std_msgs/Int64: that many open-loop steps, the sign
 giving the direction) and ``slider/monitor`` (slider_sim's batched read-back: stamp,
 plate voltage, slider position, at the joint-state instants); drives ``slider_sim`` through
-``piezo/voltage_waveform`` alone: bursts of steps or fine ramps, whose last chunk is
-labelled ``samples_end`` so that its last value is held after it. Publishes its state (idle,
+``piezo/voltage_chunks`` alone: bursts of steps or fine ramps, whose last chunk ends the
+burst so that its last value is held after it. Publishes its state (idle,
 stepping, fine, on_target, failed) on ``position_controller/state`` (std_msgs/String,
 latched), the target it accepted on ``position_controller/active_target``
 (std_msgs/Float64, latched) and details on ``/diagnostics``. Service ``position_controller/cancel``
@@ -14,11 +18,15 @@ latched), the target it accepted on ``position_controller/active_target``
 translates (names and layouts: :mod:`inertial_slider_ros.nodes.interface`).
 """
 
+import math
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-import math
-
+from inertial_slider_interfaces.action import MoveTo
+from inertial_slider_interfaces.msg import VoltageChunk
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.task import Future
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, Int64, String
 from std_srvs.srv import Trigger
 
@@ -69,6 +77,10 @@ def parameter_specs(defaults):
         "sample_rate": ParameterSpec(api.DEFAULT_SAMPLE_RATE, "stream rate (Hz), shared with "
                                      "slider_sim", 1e3, 1e7, read_only=True),
         "diagnostics_rate": ParameterSpec(2.0, "/diagnostics rate (Hz)", 0.1, 100.0),
+        "axis": ParameterSpec("", "the axis a move_to goal may name (besides empty); "
+                              "empty: the node's namespace", read_only=True),
+        "feedback_period": ParameterSpec(0.05, "move_to feedback at most this often (s of "
+                                         "plant time)", 0.0, 10.0),
         "diagnostics_window": ParameterSpec(10.0, "/diagnostics levels report what happened "
                                             "in the last this many seconds", 0.5, 3600.0),
         "state_file": ParameterSpec("", "where the target and the learnt step and gain are "
@@ -104,7 +116,7 @@ class PositionControllerNode(ParameterNode):
                                     self.get_logger())
         self.resume_target = None              # a saved move to resume at the first monitor
         self._restore_state()
-        self.pub_stream = self.create_publisher(Float64MultiArray, api.TOPIC_WAVEFORM,
+        self.pub_stream = self.create_publisher(VoltageChunk, api.TOPIC_CHUNKS,
                                                 api.COMMAND_QOS)
         self.pub_state = self.create_publisher(String, api.TOPIC_CONTROLLER_STATE,
                                                api.LATCHED_QOS)
@@ -118,6 +130,15 @@ class PositionControllerNode(ParameterNode):
                                  api.COMMAND_QOS)
         self.create_service(Trigger, api.SERVICE_CANCEL, self.on_cancel)
         self.create_subscription(String, api.TOPIC_INPUT_REFUSED, self.on_refused, 10)
+        self.create_subscription(JointState, api.TOPIC_JOINT_COMMANDS, self.on_joint_commands,
+                                 api.COMMAND_QOS)
+        self.rejected_joint_commands = 0
+        self.goal = None                        # the move_to goal under way (a dict)
+        self.axis = self.values["axis"] or self.get_namespace().strip("/")
+        self.action = ActionServer(self, MoveTo, api.ACTION_MOVE_TO,
+                                   execute_callback=self.execute_move,
+                                   goal_callback=self.on_goal,
+                                   cancel_callback=lambda handle: CancelResponse.ACCEPT)
         self.add_on_set_parameters_callback(self.check_parameters)
         self.add_post_set_parameters_callback(self.apply_parameters)
         self.diag_timer = self.create_timer(1.0 / self.values["diagnostics_rate"],
@@ -205,6 +226,111 @@ class PositionControllerNode(ParameterNode):
             what = f"{arg:+d} steps" if kind == "steps" else f"fine ramp to {arg:.2f} V"
             self.get_logger().debug(f"t={t:.4f} s at {pos:.9g} m, error {err:.3g} m: {what}")
         self._publish_state()
+        self._goal_progress(stamp, x)
+
+    # -- the move_to action ---------------------------------------------------------------
+    def on_goal(self, goal):
+        """Accept a goal for this axis with a finite target inside the travel."""
+        reason = None
+        if goal.axis not in ("", self.axis):
+            reason = f"axis {goal.axis!r} is not this controller's ({self.axis or 'none'})"
+        else:
+            reason = self.ctrl.check_target(goal.target)
+        if reason:
+            self.ctrl.refuse(reason)
+            self._refuse("move_to goal", reason)
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    async def execute_move(self, goal_handle):
+        """Run the move; the result comes when it ends (on target, failed, cancelled)."""
+        target = float(goal_handle.request.target)
+        self._end_goal("aborted", "preempted by a new move_to goal")
+        now, x = self.latest if self.latest is not None else (None, None)
+        reason = self.ctrl.set_target(target, now, x)
+        if reason:
+            goal_handle.abort()
+            return MoveTo.Result(position=math.nan if x is None else x, error=math.nan,
+                                 settling_time=math.nan, steps=0, outcome=reason)
+        self.get_logger().info(f"move_to {target:.9g} m accepted")
+        self.pub_target.publish(Float64(data=target))
+        done = Future()
+        self.goal = {"handle": goal_handle, "done": done, "feedback_at": -math.inf}
+        self._publish_state()
+        return await done
+
+    def _result(self, outcome):
+        move = self.ctrl.move
+        x = self.latest[1] if self.latest is not None else math.nan
+        if move is None:
+            return MoveTo.Result(position=x, error=math.nan, settling_time=math.nan, steps=0,
+                                 outcome=outcome)
+        return MoveTo.Result(position=x, error=float(move.error),
+                             settling_time=float(move.settling_time), steps=int(move.steps),
+                             outcome=outcome)
+
+    def _end_goal(self, how, outcome):
+        """Finish the goal under way: ``how`` is succeeded, aborted or canceled."""
+        goal, self.goal = self.goal, None
+        if goal is None:
+            return
+        result = self._result(outcome)
+        handle = goal["handle"]
+        if handle.is_active:
+            getattr(handle, {"succeeded": "succeed", "aborted": "abort",
+                             "canceled": "canceled"}[how])()
+        goal["done"].set_result(result)
+
+    def _goal_progress(self, stamp, x):
+        """Feedback, cancellation and the end of the goal under way, at each measurement."""
+        goal = self.goal
+        if goal is None:
+            return
+        handle, move = goal["handle"], self.ctrl.move
+        if handle.is_cancel_requested:
+            self._end_goal("canceled", "canceled")     # the result has the move's figures
+            self.ctrl.cancel()
+            self._publish_state()
+            return
+        if move is None:
+            self._end_goal("aborted", "the move was ended by another command")
+            return
+        if stamp - goal["feedback_at"] >= self.values["feedback_period"]:
+            goal["feedback_at"] = stamp
+            handle.publish_feedback(MoveTo.Feedback(
+                position=x, error=float(move.target - x), state=self.ctrl.state,
+                steps=int(move.steps)))
+        if self.ctrl.state == "on_target":
+            self._end_goal("succeeded", "on_target")
+        elif self.ctrl.state == "failed":
+            self._end_goal("aborted", move.reason)
+
+    # -- ros2_control's topic-based hardware interface --------------------------------------
+    def on_joint_commands(self, msg):
+        """Position targets by joint name: ``slider`` moves there; other names refused.
+
+        A hardware interface sends the same command again at its update rate; a command
+        within half the tolerance of the target under way changes nothing.
+        """
+        for i, name in enumerate(msg.name):
+            if name != api.JOINT_NAMES[0]:
+                reason = (f"joint {name!r} cannot be commanded (the plate follows the "
+                          "voltage)" if name in api.JOINT_NAMES else
+                          f"{name!r} is not a joint of this axis ({api.JOINT_NAMES[0]})")
+                self.rejected_joint_commands += 1
+                self.ctrl.refuse(reason)
+                self._refuse("joint command", reason)
+                continue
+            if i >= len(msg.position):
+                self.rejected_joint_commands += 1
+                self.ctrl.refuse("joint command without a position")
+                continue
+            target = float(msg.position[i])
+            move = self.ctrl.move
+            if move is not None and math.isfinite(target) and \
+                    abs(target - move.target) <= 0.5 * self.ctrl.settings.tolerance:
+                continue
+            self.on_target(Float64(data=target))
 
     def on_target(self, msg):
         """Start a closed-loop move, or refuse the target with a reason."""
@@ -213,6 +339,7 @@ class PositionControllerNode(ParameterNode):
         if reason:
             self._refuse("target", reason)
             return
+        self._end_goal("aborted", "preempted by a target on slider/target")
         where = (f"from {x:.9g} m" if x is not None else
                  "from the first measurement on slider/monitor")
         self.get_logger().info(f"moving to {msg.data:.9g} m ({where})")
@@ -233,6 +360,7 @@ class PositionControllerNode(ParameterNode):
 
     def on_cancel(self, request, response):
         """Stop the move; the plate keeps its voltage."""
+        self._end_goal("aborted", "cancelled by position_controller/cancel")
         self.ctrl.cancel()
         self._publish_state()
         response.success = True
@@ -249,7 +377,8 @@ class PositionControllerNode(ParameterNode):
         for _, samples, final in commands:
             for k in range(0, samples.size, CHUNK_SAMPLES):
                 last = final and k + CHUNK_SAMPLES >= samples.size
-                self.pub_stream.publish(api.encode_chunk(samples[k:k + CHUNK_SAMPLES], last))
+                self.pub_stream.publish(api.encode_voltage_chunk(
+                    samples[k:k + CHUNK_SAMPLES], last, self.ctrl.settings.sample_rate))
 
     def _publish_state(self):
         if self.ctrl.state != self._published_state:
@@ -294,11 +423,18 @@ class PositionControllerNode(ParameterNode):
 
     def on_diagnostics(self):
         """State, target, error, steps, settling time, refusals."""
+        if self.goal is not None and self.goal["handle"].is_cancel_requested:
+            self._end_goal("canceled", "canceled")  # while no measurement arrives
+            self.ctrl.cancel()
+            self._publish_state()
         values = self.ctrl.status()
         values["rejected_parameters"] = str(self.rejected_params)
         values["rejected_monitor_messages"] = str(self.rejected_monitor)
         values["measured_position_m"] = "" if self.latest is None else f"{self.latest[1]:.9e}"
         values["refused_by_slider_sim"] = str(self.refused_by_sim)
+        values["rejected_joint_commands"] = str(self.rejected_joint_commands)
+        values["move_to_goal"] = "" if self.goal is None else \
+            f"{self.goal['handle'].request.target:.9e}"
         values["callback_errors"] = str(self.callback_errors)
         values["last_callback_error"] = self.last_callback_error
         values["state_file_saves"] = str(self.state_file.saves)

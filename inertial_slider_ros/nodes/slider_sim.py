@@ -1,7 +1,9 @@
 """``slider_sim``: the plant in real time over ROS 2 topics.
 
-Subscribes ``piezo/voltage_waveform`` (std_msgs/Float64MultiArray, a sample stream at
-``sample_rate``) and ``piezo/voltage`` (std_msgs/Float64, a held set-point); publishes
+Subscribes ``piezo/voltage_chunks`` (inertial_slider_interfaces/VoltageChunk, a sample
+stream at ``sample_rate``), the same stream in the first round's layout on
+``piezo/voltage_waveform`` (std_msgs/Float64MultiArray) and ``piezo/voltage``
+(std_msgs/Float64, a held set-point); publishes
 ``slider/joint_states`` (sensor_msgs/JointState, names ``slider`` and ``piezo``) at
 ``publish_rate``, the same instants batched with the plate voltage on ``slider/monitor``
 (std_msgs/Float64MultiArray, rows of ``interface.MONITOR_COLUMNS``), ``/diagnostics`` and,
@@ -19,6 +21,7 @@ import time
 import numpy as np
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from inertial_slider_interfaces.msg import VoltageChunk
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
@@ -117,6 +120,8 @@ class SliderSim(ParameterNode):
                             if self.values["publish_monitor"] else None)
         self.end_stop_seen = 0                   # end-stop contacts counted at diagnostics
         self.pub_refused = self.create_publisher(String, api.TOPIC_INPUT_REFUSED, 10)
+        self.create_subscription(VoltageChunk, api.TOPIC_CHUNKS, self.on_chunk,
+                                 api.COMMAND_QOS)
         self.create_subscription(Float64MultiArray, api.TOPIC_WAVEFORM, self.on_waveform,
                                  api.COMMAND_QOS)
         self.create_subscription(Float64, api.TOPIC_VOLTAGE, self.on_setpoint,
@@ -194,15 +199,24 @@ class SliderSim(ParameterNode):
         gid = info.get("publisher_gid") if isinstance(info, dict) else None
         return bytes(gid["data"]) if gid and gid.get("data") is not None else None
 
+    def on_chunk(self, msg, info):
+        """A VoltageChunk of the stream (piezo/voltage_chunks)."""
+        self._take_chunk(api.TOPIC_CHUNKS, info, lambda: api.decode_voltage_chunk(
+            msg, self.source.sample_rate))
+
     def on_waveform(self, msg, info):
+        """A Float64MultiArray chunk of the stream (piezo/voltage_waveform, first layout)."""
+        self._take_chunk(api.TOPIC_WAVEFORM, info, lambda: api.decode_chunk(msg))
+
+    def _take_chunk(self, topic, info, decode):
         """Queue a chunk of the stream; refuse malformed ones and a second driver's."""
-        source = self._source(api.TOPIC_WAVEFORM, self._gid(info))
+        source = self._source(topic, self._gid(info))
         owner = self._foreign(source)
         if owner:
             self._refuse_driver(source, "waveform chunk", owner)
             return
         try:
-            samples, final = api.decode_chunk(msg)
+            samples, final = decode()
         except ValueError as exc:
             self.source.counts["rejected_chunks"] += 1
             self._refused("waveform chunk", str(exc))

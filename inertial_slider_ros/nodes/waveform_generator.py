@@ -1,4 +1,4 @@
-"""``waveform_generator``: streams the paper's drives to ``piezo/voltage_waveform``.
+"""``waveform_generator``: streams the paper's drives to ``piezo/voltage_chunks``.
 
 Samples at ``sample_rate`` (shared with slider_sim), in chunks, kept ``lead_time`` ahead
 of the clock so that the simulator's jitter buffer never runs dry: the steady wall clock,
@@ -17,7 +17,8 @@ import math
 import sys
 import time
 
-from std_msgs.msg import Float64MultiArray, Int64, String
+from inertial_slider_interfaces.msg import VoltageChunk
+from std_msgs.msg import Int64, String
 
 from ..physics.config import load_config
 from ..physics.waveforms import SHAPES, PeriodStream, Waveform, vendor_waveform
@@ -66,8 +67,7 @@ class WaveformGenerator(ParameterNode):
         self.values = declare_all(self, self.specs)
         self.waveform = self._waveform_from(self.values)
         self.stream = PeriodStream(self.values["sample_rate"])
-        self.pub = self.create_publisher(Float64MultiArray, api.TOPIC_WAVEFORM,
-                                         api.COMMAND_QOS)
+        self.pub = self.create_publisher(VoltageChunk, api.TOPIC_CHUNKS, api.COMMAND_QOS)
         self.create_subscription(Int64, api.TOPIC_STEPS, self.on_steps, api.COMMAND_QOS)
         self.create_subscription(String, api.TOPIC_INPUT_REFUSED, self.on_refused, 10)
         self.refused_by_sim = 0
@@ -172,7 +172,7 @@ class WaveformGenerator(ParameterNode):
                 self.wall0, self.sent = None, 0     # idle: the next burst starts afresh
                 return
             last = not self.values["continuous"] and self.stream.idle
-            self.pub.publish(api.encode_chunk(samples, final=last))
+            self.pub.publish(api.encode_voltage_chunk(samples, last, fs))
             self.sent += samples.size
             ahead = self.sent / fs - (now - self.wall0)
             if not math.isfinite(ahead):
