@@ -151,3 +151,34 @@ def test_installed_copy_finds_its_configs_from_any_directory(workspace, tmp_path
     package, config = out.stdout.split()
     assert package.startswith(str(workspace))          # the installed copy ran
     assert config.startswith(str(workspace / "share" / PKG / "config")), config
+
+
+def test_colcon_test_runs_the_node_tests_on_the_installed_executables(built):
+    """colcon test in the workspace: the test that starts slider_sim and
+    waveform_generator processes finds the colcon-installed executables (lib/<package>)
+    and passes; colcon test-result reports no failure."""
+    ws, with_interfaces = built
+    colcon = shutil.which("colcon", path=os.path.dirname(sys.executable)) or \
+        shutil.which("colcon")
+    env = dict(os.environ)
+    installed = [str(ws / "install" / PKG)] + ([str(ws / "install" / IFACE)]
+                                               if with_interfaces else [])
+    prefixes = _rosidl_prefixes() or []
+    env["AMENT_PREFIX_PATH"] = os.pathsep.join(installed + prefixes
+                                               + [p for p in [env.get("AMENT_PREFIX_PATH")]
+                                                  if p])
+    env["PATH"] = os.pathsep.join([os.path.dirname(sys.executable), env.get("PATH", "")])
+    # what `source install/setup.bash` puts first on the Python path
+    pyver = f"python{sys.version_info[0]}.{sys.version_info[1]}"
+    env["PYTHONPATH"] = os.pathsep.join(
+        str(ws / "install" / p / "lib" / pyver / "site-packages") for p in (PKG, IFACE))
+    base = ["--base-paths", "src"] + (["src/" + PKG + "/" + IFACE] if with_interfaces else [])
+    proc = subprocess.run([colcon, "test", *base, "--event-handlers", "console_direct-",
+                           "--pytest-args", "-q", "-p", "no:cacheprovider", "-k",
+                           "installed_executables"],
+                          cwd=ws, env=env, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
+    assert "1 passed" in proc.stdout, proc.stdout[-4000:]
+    result = subprocess.run([colcon, "test-result", "--all"], cwd=ws, env=env,
+                            capture_output=True, text=True)
+    assert result.returncode == 0 and "0 failures" in result.stdout, result.stdout

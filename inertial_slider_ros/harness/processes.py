@@ -26,13 +26,13 @@ def ros_environment(domain_id):
 def executable(name):
     """Path of an installed node executable or console script.
 
-    Looked for where pip puts console scripts (next to this Python, the environment's
-    scripts folder), where colcon installs them (``lib/inertial_slider_ros`` of each
-    prefix on AMENT_PREFIX_PATH, where ``ros2 run`` looks), then on PATH.
+    Looked for where colcon installs them (``lib/inertial_slider_ros`` of each prefix on
+    AMENT_PREFIX_PATH, where ``ros2 run`` looks: a sourced workspace wins), where pip puts
+    console scripts (next to this Python, the environment's scripts folder), then on PATH.
     """
-    folders = [os.path.dirname(sys.executable), sysconfig.get_path("scripts")]
-    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
-        folders.append(os.path.join(prefix, "lib", "inertial_slider_ros"))
+    folders = [os.path.join(prefix, "lib", "inertial_slider_ros") for prefix in
+               filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep))]
+    folders += [os.path.dirname(sys.executable), sysconfig.get_path("scripts")]
     for folder in folders:
         path = os.path.join(folder, name)
         if os.path.isfile(path) and os.access(path, os.X_OK):
