@@ -139,14 +139,15 @@ def _scatter(conn_a, conn_b, block, rows, cols, vals):
     vals.append(np.broadcast_to(block.ravel(), (n_el, block.size)).ravel())
 
 
-def assemble(grid, materials):
-    """Global K_uu, M, K_up, K_pp (CSR) of the grid.
+def assemble(grid, materials, parts=("kuu", "m", "kup", "kpp")):
+    """Global K_uu, M, K_up, K_pp (CSR) of the grid (only those named in ``parts``).
 
     ``materials`` maps a layer's material key to a dict with "C" (6x6), "rho" and,
     for piezoelectric layers, "e" (3x6) and "eps" (3x3).
     """
     dx, dy = grid.lx / grid.nx, grid.ly / grid.ny
-    parts = {name: ([], [], []) for name in ("kuu", "m", "kup", "kpp")}
+    wanted = set(parts)
+    parts = {name: ([], [], []) for name in ("kuu", "m", "kup", "kpp") if name in wanted}
     cache = {}
     for row in range(grid.nz):
         conn = grid.elements(row)
@@ -162,11 +163,15 @@ def assemble(grid, materials):
                                         mat.get("eps"))
         kuu, mass, kup, kpp = cache[key]
         udofs = (3 * conn[:, :, None] + np.arange(3)[None, None, :]).reshape(conn.shape[0], 24)
-        _scatter(udofs, udofs, kuu, *parts["kuu"])
-        _scatter(udofs, udofs, mass, *parts["m"])
+        if "kuu" in parts:
+            _scatter(udofs, udofs, kuu, *parts["kuu"])
+        if "m" in parts:
+            _scatter(udofs, udofs, mass, *parts["m"])
         if mat.get("e") is not None:
-            _scatter(udofs, conn, kup, *parts["kup"])
-            _scatter(conn, conn, kpp, *parts["kpp"])
+            if "kup" in parts:
+                _scatter(udofs, conn, kup, *parts["kup"])
+            if "kpp" in parts:
+                _scatter(conn, conn, kpp, *parts["kpp"])
     nu, npot = 3 * grid.n_nodes, grid.n_nodes
     shapes = {"kuu": (nu, nu), "m": (nu, nu), "kup": (nu, npot), "kpp": (npot, npot)}
     out = {}

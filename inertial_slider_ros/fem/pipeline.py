@@ -86,6 +86,11 @@ def plate_figures(mesh):
     us = np.zeros(model.n_u)
     us[free_u] = _iterative(kuu, force[free_u], True)
     static = fm.mean_top_ux(model, us)
+    # what a "total deformation" contour reports: the largest displacement magnitude over
+    # the plate (at the loaded top edge; its convergence: docs/paper_figures.md)
+    disp = us.reshape(-1, 3)
+    magnitude = np.linalg.norm(disp, axis=1)
+    at = int(np.argmax(magnitude))
     # transient: Rayleigh-Ritz on the static shape (the fundamental shear mode), the load
     # following the paper's drive profile normalised to 140 N at the end of the rise
     mass = m["m"][free_u][:, free_u]
@@ -94,11 +99,15 @@ def plate_figures(mesh):
     m_r = x @ (mass @ x)
     omega = np.sqrt(k_r / m_r)
     peak = static * _peak_amplification(omega, 0.0)
-    log(f"plate: 140 N static {static * 1e9:.2f} nm, first shear mode "
-        f"{omega / 2 / np.pi / 1e3:.1f} kHz, peak {peak * 1e9:.2f} nm")
+    log(f"plate: 140 N static {static * 1e9:.2f} nm (mean top u_x), largest |u| "
+        f"{magnitude[at] * 1e9:.2f} nm, first shear mode {omega / 2 / np.pi / 1e3:.1f} kHz, "
+        f"peak {peak * 1e9:.2f} nm")
     return {"elements": model.grid.element_count(), "nodes": model.grid.n_nodes,
             "free_stroke_m_per_V": stroke, "capacitance_free_F": c_free,
             "capacitance_clamped_F": c_clamped, "static_displacement_140N_m": static,
+            "max_displacement_140N_m": float(magnitude[at]),
+            "max_displacement_at_m": model.grid.coordinates()[at].tolist(),
+            "max_displacement_components_m": disp[at].tolist(),
             "peak_displacement_140N_m": peak, "first_mode_hz": omega / 2 / np.pi}
 
 
