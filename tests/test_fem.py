@@ -107,3 +107,61 @@ def test_lumped_config_is_the_fem_one_mode_reduction():
     assert lumped["mass"] == pytest.approx(1.0 / phi ** 2, rel=1e-3)
     assert lumped["stiffness"] == pytest.approx(w ** 2 / phi ** 2, rel=1e-3)
     assert lumped["stroke_per_volt"] == pytest.approx(fem.static_gain, rel=1e-4)
+
+
+# -- the readings of the paper's 140 N figure (fem/plate_cases.py) ----------------------
+@pytest.fixture(scope="module")
+def coarse_plate():
+    from inertial_slider_ros.fem.plate_cases import Plate
+    return Plate(10, 2)
+
+
+def test_plate_cases_agree_with_the_pipeline(plate, coarse_plate):
+    """Second method: the AMG-CG (or direct) solve of plate_cases and the pipeline's
+    Jacobi-CG solve give the same mean top u_x and the same largest |u| on one mesh."""
+    u, _ = coarse_plate.solve("E", "clamped", "face")
+    r = coarse_plate.readouts(u)
+    assert r["mean_top_ux_m"] == pytest.approx(plate["static_displacement_140N_m"], rel=1e-6)
+    assert r["max_magnitude_m"] == pytest.approx(plate["max_displacement_140N_m"], rel=1e-6)
+    # the largest |u| lies on the loaded top face, above the mean and below 2x pure shear
+    assert r["max_at_m"][2] == pytest.approx(T)
+    assert plate["static_displacement_140N_m"] < r["max_magnitude_m"] < 2 * 140 * T / (
+        2.1053e10 * A)
+
+
+def test_plate_case_loads_carry_140N(coarse_plate):
+    """Equilibrium: every load variant's nodal forces add up to 140 N along x only."""
+    from inertial_slider_ros.fem.plate_cases import LOADS
+    for kind in LOADS:
+        f = coarse_plate.load(kind).reshape(-1, 3)
+        assert f[:, 0].sum() == pytest.approx(140.0, rel=1e-12), kind
+        assert not f[:, 1:].any(), kind
+
+
+def test_plate_case_is_symmetric_in_y(coarse_plate):
+    """Symmetry: the plate, clamp and uniform x-traction are mirror-symmetric about
+    y = 2.5 mm, so u_x is even and u_y odd under the mirror."""
+    g = coarse_plate.grid
+    u, _ = coarse_plate.solve("E", "clamped", "face")
+    d = u.reshape(g.nz + 1, g.ny + 1, g.nx + 1, 3)
+    assert np.allclose(d[..., 0], d[:, ::-1, :, 0], atol=1e-6 * np.abs(d).max())
+    assert np.allclose(d[..., 1], -d[:, ::-1, :, 1], atol=1e-6 * np.abs(d).max())
+
+
+def test_material_readings():
+    """Analytic values of the material variants in the plate's xz-shear slot: c^D_55 =
+    c55 + e15^2/eps11_S; ANSYS's shear order puts c66 there; the isotropic stand-in
+    keeps G = E / (2 (1 + nu)); the model's reading is c55."""
+    from inertial_slider_ros.fem.plate_cases import MATERIALS, stiffness
+    e15, eps11 = 12.2947, 919.1 * EPS0
+    assert stiffness("E")[4, 4] == pytest.approx(2.1053e10)
+    assert stiffness("D")[4, 4] == pytest.approx(2.1053e10 + e15 ** 2 / eps11, rel=1e-9)
+    assert stiffness("ansys-order")[4, 4] == pytest.approx(2.2573e10)
+    iso = stiffness("iso-s11")
+    lam, mu = iso[0, 1], iso[4, 4]
+    assert iso[0, 0] == pytest.approx(lam + 2 * mu)
+    for name in MATERIALS:
+        c = stiffness(name)
+        assert np.allclose(c, c.T) and np.linalg.eigvalsh(c).min() > 0, name
+    with pytest.raises(ValueError, match="material variant"):
+        stiffness("nonsense")
