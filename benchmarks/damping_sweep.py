@@ -70,13 +70,30 @@ def slip_analysis(cfg, window=250e-6):
     mean_f = float(np.sum(f[1:][span] * dt[span]) / np.sum(dt[span])) if span.any() else 0.0
     i_drop = np.searchsorted(t, wf.drop_time)
     ring = after & (t <= wf.drop_time + 20e-6)
+    # the slider's velocity, averaged over one ringing period (3 us), after the drop
+    vs_mean = running_mean(t, vs, 3e-6)
+    peak = int(np.argmax(np.where(after, vs_mean, -np.inf)))
+    below = np.flatnonzero(after & (np.arange(t.size) > peak)
+                           & (vs_mean < 0.05 * vs_mean[peak]))
+    coast_end = t[below[0]] if below.size else t[-1]
     out = {"split": split, "kinetic_friction_N": f_c, "mean_friction_in_slip_N": mean_f,
-           "slider_velocity_end_of_drop_m_s": float(vs[i_drop]),
+           "slider_velocity_end_of_drop_m_s": float(vs_mean[i_drop]),
            "ringing_velocity_amplitude_m_s": float(np.max(np.abs(va[ring]))),
            "slip_ends_after_s": float(last), "coast_distance_m": float(
                xs[t <= last][-1] - np.interp(wf.drop_time, t, xs)),
-           "coulomb_stop_time_s": float(abs(vs[i_drop]) / (f_c / cfg.slider["mass"]))}
-    return out, (t, xs, xa, f, v, vs, va)
+           "slider_peak_velocity_m_s": float(vs_mean[peak]),
+           "slider_coasts_until_s": float(coast_end),
+           "coulomb_stop_time_s": float(vs_mean[peak] / (f_c / cfg.slider["mass"]))}
+    return out, (t, xs, xa, f, v, vs_mean, va)
+
+
+def running_mean(t, y, width):
+    """Mean of y over a sliding window of ``width`` (s) on an irregular time grid."""
+    c = np.concatenate(([0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))))
+    lo = np.interp(t - width / 2, t, c)
+    hi = np.interp(t + width / 2, t, c)
+    span = np.interp(t + width / 2, t, t) - np.interp(t - width / 2, t, t)
+    return np.where(span > 0, (hi - lo) / np.maximum(span, 1e-30), y)
 
 
 def sweep(cfg, progress=True):
@@ -111,8 +128,11 @@ def format_text(cfg, slip, rows, drops):
              f"stroke at the end of the rise ({wf.end_of_rise:.1f} V): {stroke * 1e9:.2f} nm",
              f"step {s['step_m'] * 1e9:.2f} nm = rise (stuck) {s['stick_m'] * 1e9:.2f} nm "
              f"+ after the drop's start {s['slip_m'] * 1e9:+.2f} nm",
-             f"slider velocity at the drop's end: {slip['slider_velocity_end_of_drop_m_s']:.3e}"
-             f" m/s; contact (plate) velocity amplitude in the first 20 us of ringing: "
+             f"slider velocity (mean over a ringing period) at the drop's end: "
+             f"{slip['slider_velocity_end_of_drop_m_s']:.3e} m/s, largest after it "
+             f"{slip['slider_peak_velocity_m_s']:.3e} m/s, below 5 % of that after "
+             f"{slip['slider_coasts_until_s'] * 1e6:.0f} us",
+             f"contact (plate) velocity amplitude in the first 20 us of ringing: "
              f"{slip['ringing_velocity_amplitude_m_s']:.3e} m/s",
              f"kinetic friction mu_k N = {slip['kinetic_friction_N'] * 1e6:.1f} uN; its mean "
              f"over the slip: {slip['mean_friction_in_slip_N'] * 1e6:+.2f} uN",
@@ -147,28 +167,31 @@ def plot_slip(path, cfg, slip, series):
     import matplotlib.pyplot as plt
     t, xs, xa, f, v, vs, va = series
     us = t * 1e6
-    fig, ax = plt.subplots(3, 1, figsize=(7.0, 7.5), sharex=True)
-    ax[0].plot(us, xa * 1e9, lw=0.8, label="contact x_a")
-    ax[0].plot(us, xs * 1e9, lw=1.5, label="slider x_s")
-    ax[0].set_ylabel("position (nm)")
-    ax[0].legend(loc="center right")
-    ax[1].plot(us, va * 1e3, lw=0.6, label="contact velocity")
-    ax[1].plot(us, vs * 1e3, lw=1.5, label="slider velocity")
-    ax[1].set_ylabel("velocity (mm/s)")
-    ax[1].legend(loc="upper right")
+    i0 = np.searchsorted(t, 0.0)
+    fig, ax = plt.subplots(4, 1, figsize=(7.0, 9.0), sharex=True)
+    ax[0].plot(us, (xa - xa[i0]) * 1e9, lw=0.8, label="contact x_a")
+    ax[0].plot(us, (xs - xs[i0]) * 1e9, lw=1.5, label="slider x_s")
+    ax[0].set_ylabel("motion since the drop's start (nm)", fontsize=8)
+    ax[0].legend(loc="center right", fontsize=8)
+    ax[1].plot(us, va * 1e3, lw=0.6)
+    ax[1].set_ylabel("contact velocity (mm/s)", fontsize=8)
+    ax[2].plot(us, vs * 1e6, lw=1.5, color="C1")
+    ax[2].set_ylabel("slider velocity (um/s)\n(mean over 3 us)", fontsize=8)
     fc = slip["kinetic_friction_N"]
-    ax[2].plot(us, f * 1e6, lw=0.6, label="friction F on the contact")
-    k = max(1, int(round(3.0e-6 / max(np.median(np.diff(t)), 1e-9))))
-    ax[2].plot(us, np.convolve(f, np.ones(k) / k, mode="same") * 1e6, lw=1.5,
-               label="mean over one ringing period")
+    ax[3].plot(us, np.clip(f, -4 * fc, 4 * fc) * 1e6, lw=0.4, color="C0",
+               label="friction F on the contact (clipped at 4 mu_k N)")
+    ax[3].plot(us, running_mean(t, f, 3e-6) * 1e6, lw=1.5, color="C3",
+               label="mean over one ringing period (3 us)")
     for s in (-1, 1):
-        ax[2].axhline(s * fc * 1e6, color="gray", ls=":", lw=0.8)
-    ax[2].set_ylabel("force (uN)")
-    ax[2].set_xlabel("time after the drop's start (us)")
-    ax[2].legend(loc="upper right", fontsize=8)
+        ax[3].axhline(s * fc * 1e6, color="gray", ls=":", lw=0.8)
+    ax[3].set_ylim(-4.2 * fc * 1e6, 4.2 * fc * 1e6)
+    ax[3].set_ylabel("force (uN); dotted: +-mu_k N", fontsize=8)
+    ax[3].set_xlabel("time after the drop's start (us)")
+    ax[3].legend(loc="upper right", fontsize=7)
     fig.suptitle(f"exponential drive, zeta {cfg.actuator['damping_ratio']}: step "
-                 f"{slip['split']['step_m'] * 1e9:.1f} nm, slip ends after "
-                 f"{slip['slip_ends_after_s'] * 1e6:.0f} us", fontsize=10)
+                 f"{slip['split']['step_m'] * 1e9:.1f} nm, of which "
+                 f"{slip['split']['slip_m'] * 1e9:+.1f} nm after the drop's start",
+                 fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -185,7 +208,7 @@ def plot_sweep(path, cfg, rows, drops):
         r = [x for x in rows if x["shape"] == shape]
         ax[0].semilogx([x["zeta"] for x in r], [x["step_m"] * 1e9 for x in r], mark,
                        label=f"{shape}: step")
-    ax[0].axhline(stroke, color="gray", ls=":", label="stroke at the end of the rise")
+    ax[0].axhline(stroke, color="gray", ls=":", label="exponential stroke at the end of the rise (297.8 V)")
     ax[0].set_xlabel("damping ratio of the plate (-)")
     ax[0].set_ylabel("step per period (nm)")
     ax[0].legend(fontsize=8)

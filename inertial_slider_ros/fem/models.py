@@ -167,7 +167,12 @@ class ShortCircuit:
     """The stack with both electrodes grounded, interior potentials condensed out.
 
     Applies the condensed stiffness K_c = K_uu + K_up K_pp^-1 K_pu and its inverse
-    through one factorisation of the full coupled matrix, never forming K_c.
+    through one factorisation of the full coupled matrix, never forming K_c. The
+    potentials are scaled by ``s`` = sqrt(mean diag K_uu / mean diag K_pp) before the
+    factorisation: the scaled matrix [[K_uu, s K_up], [s K_pu, -s^2 K_pp]] is
+    quasi-definite with blocks of one size, so a symmetric-mode LU without pivoting is
+    stable on it (relative residual ~1e-15 instead of ~1e-5 unscaled) and its factors
+    are smaller.
     """
 
     def __init__(self, model):
@@ -182,10 +187,18 @@ class ShortCircuit:
         kpp = m["kpp"][self.interior][:, self.interior]
         self.kuu, self.kup = kuu.tocsr(), kup.tocsr()
         self.kpp_lu = spla.splu(kpp.tocsc()) if self.interior.size else None
-        full = sp.bmat([[kuu, kup], [kup.T, -kpp]], format="csc")
-        self.lu = spla.splu(full)
+        self.scale = (float(np.sqrt(kuu.diagonal().mean() / kpp.diagonal().mean()))
+                      if self.interior.size else 1.0)
+        s = self.scale
+        full = sp.bmat([[kuu, kup * s], [kup.T * s, -kpp * (s * s)]], format="csc")
+        self.lu = spla.splu(full, options={"SymmetricMode": True}, diag_pivot_thresh=0.0)
         self.mass = m["m"][self.free_u][:, self.free_u].tocsr()
         self.n = self.free_u.size
+
+    def solve_coupled(self, rhs_u, rhs_p):
+        """(u, phi) of [[K_uu, K_up], [K_pu, -K_pp]] [u, phi] = [rhs_u, rhs_p]."""
+        x = self.lu.solve(np.concatenate([rhs_u, self.scale * np.asarray(rhs_p)]))
+        return x[:self.n], self.scale * x[self.n:]
 
     def stiffness_times(self, x):
         """K_c x."""
@@ -199,14 +212,39 @@ class ShortCircuit:
         rhs = np.concatenate([f, np.zeros(self.interior.size)])
         return self.lu.solve(rhs)[:self.n]
 
+    def voltage_static(self, volts):
+        """Static coupled solve with the top electrode at ``volts``, reusing the factors.
+
+        Same result as :func:`coupled_static` (one factorisation fewer). Returns
+        (u (3n), phi (n), charge on the top electrode).
+        """
+        model, m = self.model, self.model.mats
+        phi = np.zeros(model.grid.n_nodes)
+        phi[model.top_phi] = volts
+        u_f, phi_i = self.solve_coupled(-(m["kup"][self.free_u] @ phi),
+                                        m["kpp"][self.interior] @ phi)
+        u = np.zeros(model.n_u)
+        u[self.free_u] = u_f
+        phi[self.interior] = phi_i
+        charge = (m["kpp"] @ phi - m["kup"].T @ u)[model.top_phi].sum()
+        return u, phi, charge
+
     def modes(self, count):
-        """Lowest natural frequencies (rad/s) and mass-normalised modes (free dofs)."""
+        """Lowest natural frequencies (rad/s) and mass-normalised modes (free dofs).
+
+        Deterministic: a fixed start vector for the Lanczos iteration, and each mode's
+        sign chosen so that its largest component is positive.
+        """
         n = self.n
         a_op = spla.LinearOperator((n, n), matvec=self.stiffness_times, dtype=float)
         inv = spla.LinearOperator((n, n), matvec=self.solve, dtype=float)
+        v0 = np.random.default_rng(0).standard_normal(n)
         vals, vecs = spla.eigsh(a_op, k=count, M=self.mass, sigma=0.0, OPinv=inv,
-                                which="LM")
+                                which="LM", v0=v0)
         order = np.argsort(vals)
         vals, vecs = vals[order], vecs[:, order]
         norms = np.sqrt(np.einsum("ij,ij->j", vecs, self.mass @ vecs))
-        return np.sqrt(np.abs(vals)), vecs / norms
+        vecs = vecs / norms
+        big = np.argmax(np.abs(vecs), axis=0)
+        vecs *= np.sign(vecs[big, np.arange(vecs.shape[1])])
+        return np.sqrt(np.abs(vals)), vecs

@@ -57,6 +57,37 @@ def _iterative(a, b, symmetric_positive):
     return x
 
 
+def _plate_coupled(kuu, kup, kpp, rhs_u, rhs_p, coords, free_u):
+    """(u, phi) of [[K_uu, K_up], [K_pu, -K_pp]] [u, phi] = [rhs_u, rhs_p] on the plate.
+
+    With pyamg: the potentials condensed out (K_pp factorised; a scalar, Laplace-like
+    block), then conjugate gradients on K_c = K_uu + K_up K_pp^-1 K_pu, preconditioned
+    by smoothed-aggregation multigrid of K_uu (K_c is K_uu stiffened by at most
+    1 / (1 - k15^2) along the coupled shear, so K_uu's multigrid serves it). Without
+    pyamg: MINRES with a diagonal preconditioner on the whole indefinite system.
+    """
+    try:
+        import pyamg
+    except ImportError:
+        sol = _iterative(sp.bmat([[kuu, kup], [kup.T, -kpp]], format="csr"),
+                         np.concatenate([rhs_u, rhs_p]), False)
+        return sol[:kuu.shape[0]], sol[kuu.shape[0]:]
+    from .plate_cases import rigid_body_modes
+    kpp_lu = spla.splu(kpp.tocsc())
+    kpu = kup.T.tocsr()
+    n = kuu.shape[0]
+    kc = spla.LinearOperator((n, n), dtype=float,
+                             matvec=lambda x: kuu @ x + kup @ kpp_lu.solve(kpu @ x))
+    ml = pyamg.smoothed_aggregation_solver(kuu, B=rigid_body_modes(coords, free_u),
+                                           symmetry="symmetric", strength="symmetric",
+                                           max_coarse=500)
+    b = rhs_u + kup @ kpp_lu.solve(rhs_p)
+    u, info = spla.cg(kc, b, rtol=1e-11, M=ml.aspreconditioner(), maxiter=2000)
+    if info != 0:
+        raise RuntimeError(f"plate: coupled CG did not converge (info={info})")
+    return u, kpp_lu.solve(kpu @ u - rhs_p)
+
+
 def plate_figures(mesh):
     """Plate: elements, free stroke, capacitances, 140 N static and peak displacement."""
     t0 = time.perf_counter()
@@ -70,21 +101,27 @@ def plate_figures(mesh):
     kuu = m["kuu"][free_u][:, free_u].tocsr()
     kup = m["kup"][free_u]
     kpp = m["kpp"]
-    a = sp.bmat([[kuu, kup[:, interior]], [kup[:, interior].T,
-                                           -kpp[interior][:, interior]]], format="csr")
     phi = np.zeros(model.grid.n_nodes)
     phi[model.top_phi] = 1.0
-    sol = _iterative(a, np.concatenate([-kup @ phi, kpp[interior] @ phi]), False)
+    coords = model.grid.coordinates()
+    t1 = time.perf_counter()
     u = np.zeros(model.n_u)
-    u[free_u] = sol[:free_u.size]
-    phi[interior] = sol[free_u.size:]
+    u[free_u], phi[interior] = _plate_coupled(
+        kuu, kup[:, interior].tocsr(), kpp[interior][:, interior].tocsr(), -kup @ phi,
+        kpp[interior] @ phi, coords, free_u)
+    log(f"plate: coupled static solve in {time.perf_counter() - t1:.1f} s")
     stroke = fm.mean_top_ux(model, u)
     c_free = float((kpp @ phi - m["kup"].T @ u)[model.top_phi].sum())
     log(f"plate: free stroke {stroke * 1e12:.3f} pm/V, free capacitance {c_free * 1e12:.2f} pF")
     c_clamped = fm.clamped_capacitance(model)
     force = fm.top_traction(model, 140.0)
     us = np.zeros(model.n_u)
-    us[free_u] = _iterative(kuu, force[free_u], True)
+    try:
+        import pyamg  # noqa: F401  (the multigrid solve below needs it)
+        from .plate_cases import spd_solve
+        us[free_u] = spd_solve(kuu, force[free_u], coords, free_u, rtol=1e-11)
+    except ImportError:
+        us[free_u] = _iterative(kuu, force[free_u], True)
     static = fm.mean_top_ux(model, us)
     # what a "total deformation" contour reports: the largest displacement magnitude over
     # the plate (at the loaded top edge; its convergence: docs/paper_figures.md)
@@ -163,7 +200,7 @@ def stack_figures(mesh, with_frf=True, vtk_dir=None, n_modes=None):
     sel[3 * contact] = 1.0 / contact.size       # x_c = mean x-displacement at the contacts
     sel_f = sel[sc.free_u]
     # static free stroke per volt at the contact, and the equivalent nodal force of 1 V
-    u_v, _, _ = fm.coupled_static(model, 1.0)
+    u_v, _, _ = sc.voltage_static(1.0)
     x_v = float(sel @ u_v)
     f_v = sc.stiffness_times(u_v[sc.free_u])
     freq, vecs = sc.modes(n_modes or N_MODES)
@@ -218,46 +255,81 @@ def dominant_mode(red):
 
 
 def _frf_check(model, sc, sel_f, f_v, red, points=14):
-    """Voltage -> contact displacement, full (direct solves) against reduced.
+    """Voltage -> contact displacement, full model against reduced.
 
-    Both with the same structural damping (stiffness times 1 + 2 i zeta), up to 1.5 x
-    the resonance of the dominant mode.
+    Both with the same structural damping (stiffness times d = 1 + 2 i zeta), up to 1.5 x
+    the resonance of the dominant mode. The full model's harmonic responses solve
+    (d K_c - w^2 M) u = d f_V at every frequency: with K_c's factors this is
+    (I - sigma S) u = u_0, S = K_c^-1 M, sigma = w^2 / d, u_0 = K_c^-1 f_V, and one Krylov
+    basis of S from u_0 (Arnoldi, M-orthonormal) serves all the shifts, since the Krylov
+    space of S does not depend on sigma. The basis grows until every frequency's residual
+    is below 1e-10 of u_0, and each is then checked once more against the full matrices.
     """
     w1 = red["frequency_rad_s"][dominant_mode(red)]
     omegas = np.linspace(0.05, 1.5, points) * w1
-    m = model.mats
-    kuu = m["kuu"][sc.free_u][:, sc.free_u]
-    kup = m["kup"][sc.free_u][:, sc.interior]
-    kpp = m["kpp"][sc.interior][:, sc.interior]
     damp = 1.0 + 2j * DAMPING_RATIO
+    sigma = omegas ** 2 / damp
+    full = _multi_shift_solve(sc, f_v, sigma, sel_f)
     wn, phi, b = red["frequency_rad_s"], red["contact_gain"], red["voltage_gain"]
-    full, reduced = [], []
-    n_all = sc.n + sc.interior.size
-    static = sp.bmat([[kuu, kup], [kup.T, -kpp]], format="csr")
-    mass = sp.block_diag([sc.mass, sp.csr_matrix((sc.interior.size,) * 2)], format="csr")
-
-    def precondition(v):
-        # the static coupled matrix, already factorised, as preconditioner
-        return (sc.lu.solve(np.ascontiguousarray(v.real))
-                + 1j * sc.lu.solve(np.ascontiguousarray(v.imag))) / damp
-    pre = spla.LinearOperator((n_all, n_all), matvec=precondition, dtype=complex)
-    for w in omegas:
-        a = (static * damp - (w ** 2) * mass).astype(complex)
-        rhs = np.concatenate([f_v * damp, np.zeros(sc.interior.size)]).astype(complex)
-        x, info = spla.gmres(a, rhs, M=pre, rtol=1e-10, restart=80, maxiter=40)
-        if info != 0:
-            raise RuntimeError(f"harmonic solve at {w / 2 / np.pi:.0f} Hz did not converge")
-        full.append(sel_f @ x[:sc.n])
-        # residual (static) terms act unchanged across the band
-        reduced.append(np.sum(phi * b * damp / (wn ** 2 * damp - w ** 2))
-                       + red["residual_voltage"])
-    full, reduced = np.array(full), np.array(reduced)
+    # residual (static) terms act unchanged across the band
+    reduced = np.array([np.sum(phi * b * damp / (wn ** 2 * damp - w ** 2))
+                        + red["residual_voltage"] for w in omegas])
     err = np.abs(reduced - full) / np.abs(full)
     log(f"stack: reduced FRF against {omegas.size} harmonic solves of the full model, max "
         f"error {err.max() * 100:.3f} %")
     return {"frf_omega_rad_s": omegas.tolist(), "frf_full_m_per_V": np.abs(full).tolist(),
             "frf_reduced_m_per_V": np.abs(reduced).tolist(),
             "frf_max_error": float(err.max())}
+
+
+def _multi_shift_solve(sc, f, sigma, sel, rtol=1e-10, max_basis=600):
+    """sel . u for (I - sigma_k S) u = K_c^-1 f at every shift sigma_k (see _frf_check)."""
+    mass = sc.mass
+    u0 = sc.solve(f)
+    beta0 = np.sqrt(u0 @ (mass @ u0))
+    basis = np.zeros((u0.size, max_basis + 1))
+    mbasis = np.zeros_like(basis)
+    h = np.zeros((max_basis + 1, max_basis))
+    basis[:, 0] = u0 / beta0
+    mbasis[:, 0] = mass @ basis[:, 0]
+    t0 = time.perf_counter()
+    for j in range(max_basis):
+        w = sc.solve(mbasis[:, j])
+        for _ in range(2):                      # Gram-Schmidt, twice (M inner product)
+            c = mbasis[:, :j + 1].T @ w
+            w -= basis[:, :j + 1] @ c
+            h[:j + 1, j] += c
+        mw = mass @ w
+        h[j + 1, j] = np.sqrt(max(w @ mw, 0.0))
+        m = j + 1
+        if h[j + 1, j] > 0:
+            basis[:, m] = w / h[j + 1, j]
+            mbasis[:, m] = mw / h[j + 1, j]
+        if m % 10 and h[j + 1, j] > 0:
+            continue
+        e1 = np.zeros(m)
+        e1[0] = beta0
+        ys = [np.linalg.solve(np.eye(m) - s * h[:m, :m], e1) for s in sigma]
+        res = max(abs(s * h[m, m - 1] * y[-1]) for s, y in zip(sigma, ys)) / beta0
+        if res < rtol or h[j + 1, j] == 0:
+            break
+    else:
+        raise RuntimeError(f"harmonic solves: no convergence with {max_basis} basis vectors "
+                           f"(residual {res:.1e})")
+    out = []
+    worst = 0.0
+    for s, y in zip(sigma, ys):
+        u = basis[:, :m] @ y
+        # check with the assembled matrices, without the factors: K_c u - sigma M u = f
+        r = (sc.stiffness_times(u.real) + 1j * sc.stiffness_times(u.imag)
+             - s * (mass @ u) - f)
+        worst = max(worst, np.linalg.norm(r) / np.linalg.norm(f))
+        out.append(sel @ u)
+    if worst > 1e-6:
+        raise RuntimeError(f"harmonic solves: residual {worst:.1e} against the full model")
+    log(f"stack: {m} Krylov vectors for {len(sigma)} harmonic solves in "
+        f"{time.perf_counter() - t0:.1f} s, largest residual {worst:.1e}")
+    return np.array(out)
 
 
 def _write_vtk(folder, model, sc, u_v, vecs):
