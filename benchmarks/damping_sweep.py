@@ -152,8 +152,8 @@ def format_text(cfg, slip, rows, drops):
                      f"{a['slip_m'] * 1e9:+8.2f} | {b['step_m'] * 1e9:9.2f} "
                      f"{b['stick_m'] * 1e9:8.2f} {b['slip_m'] * 1e9:+8.2f}")
     lines += ["", "drop time sweep, exponential drive: step (nm)",
-              f"{'drop (us)':>9s} " + " ".join(f"{'zeta ' + str(z):>11s}"
-                                                for z in (0.005, 0.02, 0.2))]
+              f"{'drop (us)':>9s} "
+              + " ".join(f"{'zeta ' + str(z):>11s}" for z in (0.005, 0.02, 0.2))]
     for td in DROPS:
         vals = [d["step_m"] for d in drops if d["drop_s"] == td]
         lines.append(f"{td * 1e6:9g} " + " ".join(f"{v * 1e9:11.2f}" for v in vals))
@@ -208,7 +208,8 @@ def plot_sweep(path, cfg, rows, drops):
         r = [x for x in rows if x["shape"] == shape]
         ax[0].semilogx([x["zeta"] for x in r], [x["step_m"] * 1e9 for x in r], mark,
                        label=f"{shape}: step")
-    ax[0].axhline(stroke, color="gray", ls=":", label="exponential stroke at the end of the rise (297.8 V)")
+    ax[0].axhline(stroke, color="gray", ls=":",
+                  label="exponential stroke at the end of the rise (297.8 V)")
     ax[0].set_xlabel("damping ratio of the plate (-)")
     ax[0].set_ylabel("step per period (nm)")
     ax[0].legend(fontsize=8)

@@ -165,3 +165,65 @@ def test_material_readings():
         assert np.allclose(c, c.T) and np.linalg.eigvalsh(c).min() > 0, name
     with pytest.raises(ValueError, match="material variant"):
         stiffness("nonsense")
+
+
+def test_voltage_solve_on_the_scaled_factors_is_the_direct_one():
+    """Second method: the voltage solve through the ShortCircuit's scaled symmetric-mode
+    factors equals a fresh unscaled direct solve (coupled_static), u and charge."""
+    from inertial_slider_ros.fem import models as fm
+    model = fm.stack_model("coarse")
+    sc = fm.ShortCircuit(model)
+    u1, phi1, q1 = sc.voltage_static(1.0)
+    u2, phi2, q2 = fm.coupled_static(model, 1.0)
+    # the unscaled direct solve is the less accurate one (~1e-6 in the potentials); the
+    # scaled factors leave the charge balance of the interior nodes at round-off
+    assert np.allclose(u1, u2, rtol=0, atol=1e-5 * np.abs(u2).max())
+    assert np.allclose(phi1, phi2, rtol=0, atol=1e-5)
+    assert q1 == pytest.approx(q2, rel=1e-6)
+    m = model.mats
+
+    def charge_residual(u, phi):
+        r = (m["kup"].T @ u - m["kpp"] @ phi)[sc.interior]
+        return np.linalg.norm(r) / np.linalg.norm((m["kpp"] @ phi)[model.top_phi])
+    assert charge_residual(u1, phi1) < 1e-12
+    assert charge_residual(u1, phi1) <= charge_residual(u2, phi2)
+
+
+def test_multi_shift_harmonic_solves_match_direct_complex_solves():
+    """Second method: the shared-Krylov harmonic responses equal direct sparse solves of
+    (d K_c - w^2 M) u = d f at frequencies below, near and above the first resonance."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+    from inertial_slider_ros.fem import models as fm
+    model = fm.stack_model("coarse")
+    sc = fm.ShortCircuit(model)
+    u_v, _, _ = sc.voltage_static(1.0)
+    f_v = sc.stiffness_times(u_v[sc.free_u])
+    sel = np.zeros(sc.n)
+    sel[np.arange(0, sc.n, 3)[:5]] = 1.0
+    w1 = sc.modes(1)[0][0]
+    damp = 1.0 + 2j * pipeline.DAMPING_RATIO
+    omegas = np.array([0.3, 0.98, 1.4]) * w1
+    got = pipeline._multi_shift_solve(sc, f_v, omegas ** 2 / damp, sel)
+    m = model.mats
+    kuu = m["kuu"][sc.free_u][:, sc.free_u]
+    kup = m["kup"][sc.free_u][:, sc.interior]
+    kpp = m["kpp"][sc.interior][:, sc.interior]
+    static = sp.bmat([[kuu, kup], [kup.T, -kpp]], format="csc")
+    mass = sp.block_diag([sc.mass, sp.csr_matrix((sc.interior.size,) * 2)], format="csc")
+    for w, g in zip(omegas, got):
+        x = spla.spsolve((static * damp - w ** 2 * mass).astype(complex).tocsc(),
+                         np.concatenate([f_v * damp, np.zeros(sc.interior.size)]))
+        assert g == pytest.approx(sel @ x[:sc.n], rel=1e-7)
+
+
+def test_fem_arguments_keep_the_cli_names_and_defaults():
+    """The fem sub-parser built by add_fem_arguments: defaults as before, --modes refuses
+    0 with one line naming the option, --plate-cases runs without writing a plant."""
+    import argparse
+    p = pipeline.add_fem_arguments(argparse.ArgumentParser(prog="fem"))
+    args = p.parse_args([])
+    assert (args.mesh, args.modes, args.json, args.output, args.plate_cases) == (
+        "paper", 60, False, None, False)
+    with pytest.raises(SystemExit):
+        p.parse_args(["--modes", "0"])

@@ -283,7 +283,7 @@ def _frf_check(model, sc, sel_f, f_v, red, points=14):
 
 
 def _multi_shift_solve(sc, f, sigma, sel, rtol=1e-10, max_basis=600):
-    """sel . u for (I - sigma_k S) u = K_c^-1 f at every shift sigma_k (see _frf_check)."""
+    """Contact readout sel . u of (I - sigma_k S) u = K_c^-1 f at every shift sigma_k."""
     mass = sc.mass
     u0 = sc.solve(f)
     beta0 = np.sqrt(u0 @ (mass @ u0))
@@ -364,9 +364,47 @@ def plant_document(reduced, stack, mesh, n_modes=None):
                            "free_stroke_m_per_V": stack["free_stroke_m_per_V"]}}
 
 
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        import argparse
+        raise argparse.ArgumentTypeError(f"{text!r}: need an integer >= 1")
+    return value
+
+
+def add_fem_arguments(parser):
+    """The options of ``inertial-slider fem`` (the CLI calls this on its sub-parser)."""
+    parser.add_argument("--mesh", choices=("coarse", "paper", "fine"), default="paper",
+                        help="mesh density (paper: 50 x 50 x 8 hexahedra on the plate)")
+    parser.add_argument("--json", action="store_true",
+                        help="print the figures as one JSON object")
+    parser.add_argument("--output", metavar="PATH", help="where to write the plant file "
+                        "(default config/plant_fem.yaml)")
+    parser.add_argument("--vtk", metavar="DIR",
+                        help="write deformation and mode shapes for ParaView")
+    parser.add_argument("--plot", metavar="FILE.png",
+                        help="full against reduced frequency response")
+    parser.add_argument("--modes", type=_positive_int, default=60,
+                        help="short-circuit modes to compute (default 60; the plant keeps "
+                             "those that carry the voltage-to-contact path)")
+    parser.add_argument("--plate-cases", action="store_true",
+                        help="only the readings of the paper's 140 N plate figure "
+                             "(322.13 nm) on --mesh, as a table (docs/paper_figures.md); "
+                             "writes no plant file")
+    return parser
+
+
 def main(args):
     """CLI entry: run the pipeline, write the plant file, print figures."""
     start = time.perf_counter()
+    if getattr(args, "plate_cases", False):
+        from . import plate_cases
+        result = plate_cases.candidates(args.mesh)
+        print(json.dumps(result) if args.json else plate_cases.format_table(result))
+        return 0
     plate = plate_figures(args.mesh)
     stack, reduced = stack_figures(args.mesh, vtk_dir=args.vtk,
                                    n_modes=getattr(args, "modes", None))
