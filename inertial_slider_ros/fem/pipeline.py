@@ -44,6 +44,16 @@ def log(msg):
     print(f"[fem] {msg}", file=sys.stderr, flush=True)
 
 
+def _clock():
+    return time.perf_counter(), time.process_time()
+
+
+def _since(start):
+    """Wall and CPU time since ``start`` (from _clock), as text."""
+    wall, cpu = _clock()
+    return f"{wall - start[0]:.1f} s ({cpu - start[1]:.1f} s CPU)"
+
+
 def _iterative(a, b, symmetric_positive):
     d = np.abs(a.diagonal())
     d[d == 0] = 1.0
@@ -104,24 +114,26 @@ def plate_figures(mesh):
     phi = np.zeros(model.grid.n_nodes)
     phi[model.top_phi] = 1.0
     coords = model.grid.coordinates()
-    t1 = time.perf_counter()
+    t1 = _clock()
     u = np.zeros(model.n_u)
     u[free_u], phi[interior] = _plate_coupled(
         kuu, kup[:, interior].tocsr(), kpp[interior][:, interior].tocsr(), -kup @ phi,
         kpp[interior] @ phi, coords, free_u)
-    log(f"plate: coupled static solve in {time.perf_counter() - t1:.1f} s")
+    log(f"plate: coupled static solve in {_since(t1)}")
     stroke = fm.mean_top_ux(model, u)
     c_free = float((kpp @ phi - m["kup"].T @ u)[model.top_phi].sum())
     log(f"plate: free stroke {stroke * 1e12:.3f} pm/V, free capacitance {c_free * 1e12:.2f} pF")
     c_clamped = fm.clamped_capacitance(model)
     force = fm.top_traction(model, 140.0)
     us = np.zeros(model.n_u)
+    t1 = _clock()
     try:
         import pyamg  # noqa: F401  (the multigrid solve below needs it)
         from .plate_cases import spd_solve
         us[free_u] = spd_solve(kuu, force[free_u], coords, free_u, rtol=1e-11)
     except ImportError:
         us[free_u] = _iterative(kuu, force[free_u], True)
+    log(f"plate: 140 N static solve in {_since(t1)}")
     static = fm.mean_top_ux(model, us)
     # what a "total deformation" contour reports: the largest displacement magnitude over
     # the plate (at the loaded top edge; its convergence: docs/paper_figures.md)
@@ -193,8 +205,10 @@ def stack_figures(mesh, with_frf=True, vtk_dir=None, n_modes=None):
     t0 = time.perf_counter()
     model = fm.stack_model(STACK_MESH[mesh])
     log(f"stack: {model.grid.element_count()} hexahedra, {model.grid.n_nodes} nodes")
+    log(f"stack: assembled in {time.perf_counter() - t0:.1f} s")
+    c0 = _clock()
     sc = fm.ShortCircuit(model)
-    log(f"stack: coupled matrix factorised in {time.perf_counter() - t0:.1f} s")
+    log(f"stack: coupled matrix factorised in {_since(c0)}")
     contact = _contact_nodes(model)
     sel = np.zeros(model.n_u)
     sel[3 * contact] = 1.0 / contact.size       # x_c = mean x-displacement at the contacts
@@ -203,7 +217,9 @@ def stack_figures(mesh, with_frf=True, vtk_dir=None, n_modes=None):
     u_v, _, _ = sc.voltage_static(1.0)
     x_v = float(sel @ u_v)
     f_v = sc.stiffness_times(u_v[sc.free_u])
+    c0 = _clock()
     freq, vecs = sc.modes(n_modes or N_MODES)
+    log(f"stack: {freq.size} short-circuit modes in {_since(c0)}")
     phi = vecs.T @ sel_f
     b = vecs.T @ f_v
     # keep the modes that carry the voltage-to-contact path in the band; fold the rest
@@ -292,7 +308,7 @@ def _multi_shift_solve(sc, f, sigma, sel, rtol=1e-10, max_basis=600):
     h = np.zeros((max_basis + 1, max_basis))
     basis[:, 0] = u0 / beta0
     mbasis[:, 0] = mass @ basis[:, 0]
-    t0 = time.perf_counter()
+    t0 = _clock()
     for j in range(max_basis):
         w = sc.solve(mbasis[:, j])
         for _ in range(2):                      # Gram-Schmidt, twice (M inner product)
@@ -327,8 +343,8 @@ def _multi_shift_solve(sc, f, sigma, sel, rtol=1e-10, max_basis=600):
         out.append(sel @ u)
     if worst > 1e-6:
         raise RuntimeError(f"harmonic solves: residual {worst:.1e} against the full model")
-    log(f"stack: {m} Krylov vectors for {len(sigma)} harmonic solves in "
-        f"{time.perf_counter() - t0:.1f} s, largest residual {worst:.1e}")
+    log(f"stack: {m} Krylov vectors for {len(sigma)} harmonic solves in {_since(t0)}, "
+        f"largest residual {worst:.1e}")
     return np.array(out)
 
 
