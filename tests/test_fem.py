@@ -168,11 +168,12 @@ def test_material_readings():
 
 
 def test_voltage_solve_on_the_scaled_factors_is_the_direct_one():
-    """Second method: the voltage solve through the ShortCircuit's scaled symmetric-mode
-    factors equals a fresh unscaled direct solve (coupled_static), u and charge."""
+    """Second method: the voltage solve through the ShortCircuit's scaled, nested-dissection
+    ordered symmetric-mode factors equals a fresh unscaled direct solve (coupled_static)."""
     from inertial_slider_ros.fem import models as fm
     model = fm.stack_model("coarse")
     sc = fm.ShortCircuit(model)
+    assert np.array_equal(np.sort(sc.perm), np.arange(sc.n + sc.interior.size))
     u1, phi1, q1 = sc.voltage_static(1.0)
     u2, phi2, q2 = fm.coupled_static(model, 1.0)
     # the unscaled direct solve is the less accurate one (~1e-6 in the potentials); the
