@@ -30,9 +30,13 @@ from .materials import PZT5A, STEEL_52100
 
 #: Stack meshes: the in-plane size follows the plate's mesh up to 0.2 mm (direct
 #: factorisations of the full coupled stack are the cost that bounds it).
-STACK_MESH = {"coarse": "coarse", "paper": "stack", "fine": "stack_fine"}
+STACK_MESH = {"coarse": "coarse", "paper": "stack", "fine": "stack_fine",
+              "paper-stack": "stack_paper"}
+#: plate mesh run before each stack mesh (paper-stack: the stack at the paper's 0.1 mm)
+PLATE_MESH = {"paper-stack": "paper"}
 fm.MESHES.setdefault("stack", (25, 6))
 fm.MESHES.setdefault("stack_fine", (35, 8))
+fm.MESHES.setdefault("stack_paper", (50, 8))
 
 BALL_DIAMETER = 2e-3           # m, the config's slider (two 52100 balls)
 N_MODES = 24                   # computed (--modes); the plant keeps those that matter
@@ -393,8 +397,10 @@ def _positive_int(text):
 
 def add_fem_arguments(parser):
     """The options of ``inertial-slider fem`` (the CLI calls this on its sub-parser)."""
-    parser.add_argument("--mesh", choices=("coarse", "paper", "fine"), default="paper",
-                        help="mesh density (paper: 50 x 50 x 8 hexahedra on the plate)")
+    parser.add_argument("--mesh", choices=tuple(STACK_MESH), default="paper",
+                        help="mesh density (paper: 50 x 50 x 8 hexahedra on the plate, the "
+                             "stack at 0.2 mm; paper-stack: the stack too at the paper's "
+                             "0.1 mm, 50 x 60 x 14, several minutes and ~3 GB)")
     parser.add_argument("--json", action="store_true",
                         help="print the figures as one JSON object")
     parser.add_argument("--output", metavar="PATH", help="where to write the plant file "
@@ -418,10 +424,10 @@ def main(args):
     start = time.perf_counter()
     if getattr(args, "plate_cases", False):
         from . import plate_cases
-        result = plate_cases.candidates(args.mesh)
+        result = plate_cases.candidates(PLATE_MESH.get(args.mesh, args.mesh))
         print(json.dumps(result) if args.json else plate_cases.format_table(result))
         return 0
-    plate = plate_figures(args.mesh)
+    plate = plate_figures(PLATE_MESH.get(args.mesh, args.mesh))
     stack, reduced = stack_figures(args.mesh, vtk_dir=args.vtk,
                                    n_modes=getattr(args, "modes", None))
     doc = plant_document(reduced, stack, args.mesh, getattr(args, "modes", None))
