@@ -479,3 +479,12 @@ def _plot_frf(path, stack):
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+if __name__ == "__main__":
+    import argparse
+    _parser = add_fem_arguments(argparse.ArgumentParser(
+        prog="python -m inertial_slider_ros.fem.pipeline",
+        description="Build, validate and reduce the FEM models; write the plant file "
+                    "(the same as inertial-slider fem)."))
+    sys.exit(main(_parser.parse_args()))
