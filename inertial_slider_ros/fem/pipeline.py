@@ -400,7 +400,7 @@ def add_fem_arguments(parser):
     parser.add_argument("--mesh", choices=tuple(STACK_MESH), default="paper",
                         help="mesh density (paper: 50 x 50 x 8 hexahedra on the plate, the "
                              "stack at 0.2 mm; paper-stack: the stack too at the paper's "
-                             "0.1 mm, 50 x 60 x 14, several minutes and ~3 GB)")
+                             "0.1 mm, 50 x 60 x 14: about 5 minutes and 5 GB)")
     parser.add_argument("--json", action="store_true",
                         help="print the figures as one JSON object")
     parser.add_argument("--output", metavar="PATH", help="where to write the plant file "
