@@ -30,9 +30,13 @@ from .materials import PZT5A, STEEL_52100
 
 #: Stack meshes: the in-plane size follows the plate's mesh up to 0.2 mm (direct
 #: factorisations of the full coupled stack are the cost that bounds it).
-STACK_MESH = {"coarse": "coarse", "paper": "stack", "fine": "stack_fine"}
+STACK_MESH = {"coarse": "coarse", "paper": "stack", "fine": "stack_fine",
+              "paper-stack": "stack_paper"}
+#: plate mesh run before each stack mesh (paper-stack: the stack at the paper's 0.1 mm)
+PLATE_MESH = {"paper-stack": "paper"}
 fm.MESHES.setdefault("stack", (25, 6))
 fm.MESHES.setdefault("stack_fine", (35, 8))
+fm.MESHES.setdefault("stack_paper", (50, 8))
 
 BALL_DIAMETER = 2e-3           # m, the config's slider (two 52100 balls)
 N_MODES = 24                   # computed (--modes); the plant keeps those that matter
@@ -42,6 +46,16 @@ DAMPING_RATIO = 0.02           # modal damping written to the plant file (see pa
 def log(msg):
     """Progress line on stderr."""
     print(f"[fem] {msg}", file=sys.stderr, flush=True)
+
+
+def _clock():
+    return time.perf_counter(), time.process_time()
+
+
+def _since(start):
+    """Wall and CPU time since ``start`` (from _clock), as text."""
+    wall, cpu = _clock()
+    return f"{wall - start[0]:.1f} s ({cpu - start[1]:.1f} s CPU)"
 
 
 def _iterative(a, b, symmetric_positive):
@@ -57,6 +71,37 @@ def _iterative(a, b, symmetric_positive):
     return x
 
 
+def _plate_coupled(kuu, kup, kpp, rhs_u, rhs_p, coords, free_u):
+    """(u, phi) of [[K_uu, K_up], [K_pu, -K_pp]] [u, phi] = [rhs_u, rhs_p] on the plate.
+
+    With pyamg: the potentials condensed out (K_pp factorised; a scalar, Laplace-like
+    block), then conjugate gradients on K_c = K_uu + K_up K_pp^-1 K_pu, preconditioned
+    by smoothed-aggregation multigrid of K_uu (K_c is K_uu stiffened by at most
+    1 / (1 - k15^2) along the coupled shear, so K_uu's multigrid serves it). Without
+    pyamg: MINRES with a diagonal preconditioner on the whole indefinite system.
+    """
+    try:
+        import pyamg
+    except ImportError:
+        sol = _iterative(sp.bmat([[kuu, kup], [kup.T, -kpp]], format="csr"),
+                         np.concatenate([rhs_u, rhs_p]), False)
+        return sol[:kuu.shape[0]], sol[kuu.shape[0]:]
+    from .plate_cases import rigid_body_modes
+    kpp_lu = spla.splu(kpp.tocsc())
+    kpu = kup.T.tocsr()
+    n = kuu.shape[0]
+    kc = spla.LinearOperator((n, n), dtype=float,
+                             matvec=lambda x: kuu @ x + kup @ kpp_lu.solve(kpu @ x))
+    ml = pyamg.smoothed_aggregation_solver(kuu, B=rigid_body_modes(coords, free_u),
+                                           symmetry="symmetric", strength="symmetric",
+                                           max_coarse=500)
+    b = rhs_u + kup @ kpp_lu.solve(rhs_p)
+    u, info = spla.cg(kc, b, rtol=1e-11, M=ml.aspreconditioner(), maxiter=2000)
+    if info != 0:
+        raise RuntimeError(f"plate: coupled CG did not converge (info={info})")
+    return u, kpp_lu.solve(kpu @ u - rhs_p)
+
+
 def plate_figures(mesh):
     """Plate: elements, free stroke, capacitances, 140 N static and peak displacement."""
     t0 = time.perf_counter()
@@ -70,22 +115,35 @@ def plate_figures(mesh):
     kuu = m["kuu"][free_u][:, free_u].tocsr()
     kup = m["kup"][free_u]
     kpp = m["kpp"]
-    a = sp.bmat([[kuu, kup[:, interior]], [kup[:, interior].T,
-                                           -kpp[interior][:, interior]]], format="csr")
     phi = np.zeros(model.grid.n_nodes)
     phi[model.top_phi] = 1.0
-    sol = _iterative(a, np.concatenate([-kup @ phi, kpp[interior] @ phi]), False)
+    coords = model.grid.coordinates()
+    t1 = _clock()
     u = np.zeros(model.n_u)
-    u[free_u] = sol[:free_u.size]
-    phi[interior] = sol[free_u.size:]
+    u[free_u], phi[interior] = _plate_coupled(
+        kuu, kup[:, interior].tocsr(), kpp[interior][:, interior].tocsr(), -kup @ phi,
+        kpp[interior] @ phi, coords, free_u)
+    log(f"plate: coupled static solve in {_since(t1)}")
     stroke = fm.mean_top_ux(model, u)
     c_free = float((kpp @ phi - m["kup"].T @ u)[model.top_phi].sum())
     log(f"plate: free stroke {stroke * 1e12:.3f} pm/V, free capacitance {c_free * 1e12:.2f} pF")
     c_clamped = fm.clamped_capacitance(model)
     force = fm.top_traction(model, 140.0)
     us = np.zeros(model.n_u)
-    us[free_u] = _iterative(kuu, force[free_u], True)
+    t1 = _clock()
+    try:
+        import pyamg  # noqa: F401  (the multigrid solve below needs it)
+        from .plate_cases import spd_solve
+        us[free_u] = spd_solve(kuu, force[free_u], coords, free_u, rtol=1e-11)
+    except ImportError:
+        us[free_u] = _iterative(kuu, force[free_u], True)
+    log(f"plate: 140 N static solve in {_since(t1)}")
     static = fm.mean_top_ux(model, us)
+    # what a "total deformation" contour reports: the largest displacement magnitude over
+    # the plate (at the loaded top edge; its convergence: docs/paper_figures.md)
+    disp = us.reshape(-1, 3)
+    magnitude = np.linalg.norm(disp, axis=1)
+    at = int(np.argmax(magnitude))
     # transient: Rayleigh-Ritz on the static shape (the fundamental shear mode), the load
     # following the paper's drive profile normalised to 140 N at the end of the rise
     mass = m["m"][free_u][:, free_u]
@@ -94,11 +152,15 @@ def plate_figures(mesh):
     m_r = x @ (mass @ x)
     omega = np.sqrt(k_r / m_r)
     peak = static * _peak_amplification(omega, 0.0)
-    log(f"plate: 140 N static {static * 1e9:.2f} nm, first shear mode "
-        f"{omega / 2 / np.pi / 1e3:.1f} kHz, peak {peak * 1e9:.2f} nm")
+    log(f"plate: 140 N static {static * 1e9:.2f} nm (mean top u_x), largest |u| "
+        f"{magnitude[at] * 1e9:.2f} nm, first shear mode {omega / 2 / np.pi / 1e3:.1f} kHz, "
+        f"peak {peak * 1e9:.2f} nm")
     return {"elements": model.grid.element_count(), "nodes": model.grid.n_nodes,
             "free_stroke_m_per_V": stroke, "capacitance_free_F": c_free,
             "capacitance_clamped_F": c_clamped, "static_displacement_140N_m": static,
+            "max_displacement_140N_m": float(magnitude[at]),
+            "max_displacement_at_m": model.grid.coordinates()[at].tolist(),
+            "max_displacement_components_m": disp[at].tolist(),
             "peak_displacement_140N_m": peak, "first_mode_hz": omega / 2 / np.pi}
 
 
@@ -147,17 +209,21 @@ def stack_figures(mesh, with_frf=True, vtk_dir=None, n_modes=None):
     t0 = time.perf_counter()
     model = fm.stack_model(STACK_MESH[mesh])
     log(f"stack: {model.grid.element_count()} hexahedra, {model.grid.n_nodes} nodes")
+    log(f"stack: assembled in {time.perf_counter() - t0:.1f} s")
+    c0 = _clock()
     sc = fm.ShortCircuit(model)
-    log(f"stack: coupled matrix factorised in {time.perf_counter() - t0:.1f} s")
+    log(f"stack: coupled matrix factorised in {_since(c0)}")
     contact = _contact_nodes(model)
     sel = np.zeros(model.n_u)
     sel[3 * contact] = 1.0 / contact.size       # x_c = mean x-displacement at the contacts
     sel_f = sel[sc.free_u]
     # static free stroke per volt at the contact, and the equivalent nodal force of 1 V
-    u_v, _, _ = fm.coupled_static(model, 1.0)
+    u_v, _, _ = sc.voltage_static(1.0)
     x_v = float(sel @ u_v)
     f_v = sc.stiffness_times(u_v[sc.free_u])
+    c0 = _clock()
     freq, vecs = sc.modes(n_modes or N_MODES)
+    log(f"stack: {freq.size} short-circuit modes in {_since(c0)}")
     phi = vecs.T @ sel_f
     b = vecs.T @ f_v
     # keep the modes that carry the voltage-to-contact path in the band; fold the rest
@@ -209,46 +275,81 @@ def dominant_mode(red):
 
 
 def _frf_check(model, sc, sel_f, f_v, red, points=14):
-    """Voltage -> contact displacement, full (direct solves) against reduced.
+    """Voltage -> contact displacement, full model against reduced.
 
-    Both with the same structural damping (stiffness times 1 + 2 i zeta), up to 1.5 x
-    the resonance of the dominant mode.
+    Both with the same structural damping (stiffness times d = 1 + 2 i zeta), up to 1.5 x
+    the resonance of the dominant mode. The full model's harmonic responses solve
+    (d K_c - w^2 M) u = d f_V at every frequency: with K_c's factors this is
+    (I - sigma S) u = u_0, S = K_c^-1 M, sigma = w^2 / d, u_0 = K_c^-1 f_V, and one Krylov
+    basis of S from u_0 (Arnoldi, M-orthonormal) serves all the shifts, since the Krylov
+    space of S does not depend on sigma. The basis grows until every frequency's residual
+    is below 1e-10 of u_0, and each is then checked once more against the full matrices.
     """
     w1 = red["frequency_rad_s"][dominant_mode(red)]
     omegas = np.linspace(0.05, 1.5, points) * w1
-    m = model.mats
-    kuu = m["kuu"][sc.free_u][:, sc.free_u]
-    kup = m["kup"][sc.free_u][:, sc.interior]
-    kpp = m["kpp"][sc.interior][:, sc.interior]
     damp = 1.0 + 2j * DAMPING_RATIO
+    sigma = omegas ** 2 / damp
+    full = _multi_shift_solve(sc, f_v, sigma, sel_f)
     wn, phi, b = red["frequency_rad_s"], red["contact_gain"], red["voltage_gain"]
-    full, reduced = [], []
-    n_all = sc.n + sc.interior.size
-    static = sp.bmat([[kuu, kup], [kup.T, -kpp]], format="csr")
-    mass = sp.block_diag([sc.mass, sp.csr_matrix((sc.interior.size,) * 2)], format="csr")
-
-    def precondition(v):
-        # the static coupled matrix, already factorised, as preconditioner
-        return (sc.lu.solve(np.ascontiguousarray(v.real))
-                + 1j * sc.lu.solve(np.ascontiguousarray(v.imag))) / damp
-    pre = spla.LinearOperator((n_all, n_all), matvec=precondition, dtype=complex)
-    for w in omegas:
-        a = (static * damp - (w ** 2) * mass).astype(complex)
-        rhs = np.concatenate([f_v * damp, np.zeros(sc.interior.size)]).astype(complex)
-        x, info = spla.gmres(a, rhs, M=pre, rtol=1e-10, restart=80, maxiter=40)
-        if info != 0:
-            raise RuntimeError(f"harmonic solve at {w / 2 / np.pi:.0f} Hz did not converge")
-        full.append(sel_f @ x[:sc.n])
-        # residual (static) terms act unchanged across the band
-        reduced.append(np.sum(phi * b * damp / (wn ** 2 * damp - w ** 2))
-                       + red["residual_voltage"])
-    full, reduced = np.array(full), np.array(reduced)
+    # residual (static) terms act unchanged across the band
+    reduced = np.array([np.sum(phi * b * damp / (wn ** 2 * damp - w ** 2))
+                        + red["residual_voltage"] for w in omegas])
     err = np.abs(reduced - full) / np.abs(full)
     log(f"stack: reduced FRF against {omegas.size} harmonic solves of the full model, max "
         f"error {err.max() * 100:.3f} %")
     return {"frf_omega_rad_s": omegas.tolist(), "frf_full_m_per_V": np.abs(full).tolist(),
             "frf_reduced_m_per_V": np.abs(reduced).tolist(),
             "frf_max_error": float(err.max())}
+
+
+def _multi_shift_solve(sc, f, sigma, sel, rtol=1e-10, max_basis=600):
+    """Contact readout sel . u of (I - sigma_k S) u = K_c^-1 f at every shift sigma_k."""
+    mass = sc.mass
+    u0 = sc.solve(f)
+    beta0 = np.sqrt(u0 @ (mass @ u0))
+    basis = np.zeros((u0.size, max_basis + 1))
+    mbasis = np.zeros_like(basis)
+    h = np.zeros((max_basis + 1, max_basis))
+    basis[:, 0] = u0 / beta0
+    mbasis[:, 0] = mass @ basis[:, 0]
+    t0 = _clock()
+    for j in range(max_basis):
+        w = sc.solve(mbasis[:, j])
+        for _ in range(2):                      # Gram-Schmidt, twice (M inner product)
+            c = mbasis[:, :j + 1].T @ w
+            w -= basis[:, :j + 1] @ c
+            h[:j + 1, j] += c
+        mw = mass @ w
+        h[j + 1, j] = np.sqrt(max(w @ mw, 0.0))
+        m = j + 1
+        if h[j + 1, j] > 0:
+            basis[:, m] = w / h[j + 1, j]
+            mbasis[:, m] = mw / h[j + 1, j]
+        if m % 10 and h[j + 1, j] > 0:
+            continue
+        e1 = np.zeros(m)
+        e1[0] = beta0
+        ys = [np.linalg.solve(np.eye(m) - s * h[:m, :m], e1) for s in sigma]
+        res = max(abs(s * h[m, m - 1] * y[-1]) for s, y in zip(sigma, ys)) / beta0
+        if res < rtol or h[j + 1, j] == 0:
+            break
+    else:
+        raise RuntimeError(f"harmonic solves: no convergence with {max_basis} basis vectors "
+                           f"(residual {res:.1e})")
+    out = []
+    worst = 0.0
+    for s, y in zip(sigma, ys):
+        u = basis[:, :m] @ y
+        # check with the assembled matrices, without the factors: K_c u - sigma M u = f
+        r = (sc.stiffness_times(u.real) + 1j * sc.stiffness_times(u.imag)
+             - s * (mass @ u) - f)
+        worst = max(worst, np.linalg.norm(r) / np.linalg.norm(f))
+        out.append(sel @ u)
+    if worst > 1e-6:
+        raise RuntimeError(f"harmonic solves: residual {worst:.1e} against the full model")
+    log(f"stack: {m} Krylov vectors for {len(sigma)} harmonic solves in {_since(t0)}, "
+        f"largest residual {worst:.1e}")
+    return np.array(out)
 
 
 def _write_vtk(folder, model, sc, u_v, vecs):
@@ -283,10 +384,50 @@ def plant_document(reduced, stack, mesh, n_modes=None):
                            "free_stroke_m_per_V": stack["free_stroke_m_per_V"]}}
 
 
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        import argparse
+        raise argparse.ArgumentTypeError(f"{text!r}: need an integer >= 1")
+    return value
+
+
+def add_fem_arguments(parser):
+    """The options of ``inertial-slider fem`` (the CLI calls this on its sub-parser)."""
+    parser.add_argument("--mesh", choices=tuple(STACK_MESH), default="paper",
+                        help="mesh density (paper: 50 x 50 x 8 hexahedra on the plate, the "
+                             "stack at 0.2 mm; paper-stack: the stack too at the paper's "
+                             "0.1 mm, 50 x 60 x 14: about 5 minutes and 5 GB)")
+    parser.add_argument("--json", action="store_true",
+                        help="print the figures as one JSON object")
+    parser.add_argument("--output", metavar="PATH", help="where to write the plant file "
+                        "(default config/plant_fem.yaml)")
+    parser.add_argument("--vtk", metavar="DIR",
+                        help="write deformation and mode shapes for ParaView")
+    parser.add_argument("--plot", metavar="FILE.png",
+                        help="full against reduced frequency response")
+    parser.add_argument("--modes", type=_positive_int, default=60,
+                        help="short-circuit modes to compute (default 60; the plant keeps "
+                             "those that carry the voltage-to-contact path)")
+    parser.add_argument("--plate-cases", action="store_true",
+                        help="only the readings of the paper's 140 N plate figure "
+                             "(322.13 nm) on --mesh, as a table (docs/paper_figures.md); "
+                             "writes no plant file")
+    return parser
+
+
 def main(args):
     """CLI entry: run the pipeline, write the plant file, print figures."""
     start = time.perf_counter()
-    plate = plate_figures(args.mesh)
+    if getattr(args, "plate_cases", False):
+        from . import plate_cases
+        result = plate_cases.candidates(PLATE_MESH.get(args.mesh, args.mesh))
+        print(json.dumps(result) if args.json else plate_cases.format_table(result))
+        return 0
+    plate = plate_figures(PLATE_MESH.get(args.mesh, args.mesh))
     stack, reduced = stack_figures(args.mesh, vtk_dir=args.vtk,
                                    n_modes=getattr(args, "modes", None))
     doc = plant_document(reduced, stack, args.mesh, getattr(args, "modes", None))
@@ -338,3 +479,12 @@ def _plot_frf(path, stack):
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+if __name__ == "__main__":
+    import argparse
+    _parser = add_fem_arguments(argparse.ArgumentParser(
+        prog="python -m inertial_slider_ros.fem.pipeline",
+        description="Build, validate and reduce the FEM models; write the plant file "
+                    "(the same as inertial-slider fem)."))
+    sys.exit(main(_parser.parse_args()))
