@@ -1,4 +1,4 @@
-"""FEM pipeline on the coarse mesh, against exact anchors (MODEL.md section 1)."""
+"""FEM pipeline on the coarse mesh, against exact anchors (docs/model.md section 1)."""
 
 import os
 

@@ -154,17 +154,8 @@ def build_parser():
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("fem", help="build, validate and reduce the FEM models")
-    p.add_argument("--mesh", choices=("coarse", "paper", "fine"), default="paper",
-                   help="mesh density (paper: 50 x 50 x 8 hexahedra on the plate)")
-    p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
-    p.add_argument("--output", metavar="PATH", help="where to write the plant file "
-                   "(default plant_fem.yaml in the current directory; make plant writes "
-                   "config/plant_fem.yaml)")
-    p.add_argument("--vtk", metavar="DIR", help="write deformation and mode shapes for ParaView")
-    p.add_argument("--plot", metavar="FILE.png", help="full against reduced frequency response")
-    p.add_argument("--modes", type=_positive_int, default=60,
-                   help="short-circuit modes to compute (default 60; the plant keeps those "
-                        "that carry the voltage-to-contact path)")
+    from ..fem.pipeline import add_fem_arguments
+    add_fem_arguments(p)
     p.set_defaults(func=cmd_fem)
     add_commands(sub, _finite_float, _positive_int)
     add_study_commands(sub, _finite_float, _positive_int)

@@ -1,8 +1,8 @@
-"""Material data in one table (MODEL.md section 1) and the PZT tensors in the plate's frame.
+"""Material data in one table (docs/model.md section 1), PZT tensors in the plate's frame.
 
 Source of the PZT-5A set: the stress-charge data of the common FE material libraries, as
-given in MODEL.md (c in 1e10 Pa, e in C/m^2, relative permittivities at constant strain);
-Cu-Be C17200 and AISI 52100 steel: isotropic handbook values, also from MODEL.md.
+given in docs/model.md (c in 1e10 Pa, e in C/m^2, relative permittivities at constant strain);
+Cu-Be C17200 and AISI 52100 steel: isotropic handbook values, also from docs/model.md.
 Voigt order (11, 22, 33, 23, 13, 12), engineering shear strains.
 """
 

@@ -10,7 +10,8 @@ Steps (progress on stderr):
    stroke at the contact, and the reduction to mass-normalised modes plus the static
    residual (exact DC gain); the reduced frequency response against direct harmonic
    solves of the full model up to 1.5 x the first resonance.
-3. The plant file (INTERFACES.md format, with provenance) and the one-mode lumped values.
+3. The plant file (docs/interfaces.md section 3, with provenance) and the one-mode lumped
+   values.
 """
 
 import json
@@ -39,7 +40,7 @@ fm.MESHES.setdefault("stack_fine", (35, 8))
 fm.MESHES.setdefault("stack_paper", (50, 8))
 
 BALL_DIAMETER = 2e-3           # m, the config's slider (two 52100 balls)
-N_MODES = 24                   # computed (--modes); the plant keeps those that matter
+N_MODES = 60                   # computed (--modes); the plant keeps those that matter
 DAMPING_RATIO = 0.02           # modal damping written to the plant file (see paper.yaml)
 
 
@@ -368,7 +369,7 @@ def _write_vtk(folder, model, sc, u_v, vecs):
 
 
 def plant_document(reduced, stack, mesh, n_modes=None):
-    """The plant file's content (INTERFACES.md format)."""
+    """The plant file's content (docs/interfaces.md section 3)."""
     modes = [{"frequency_hz": float(w / 2 / np.pi), "damping_ratio": DAMPING_RATIO,
               "contact_gain": float(p), "voltage_gain": float(b)}
              for w, p, b in zip(reduced["frequency_rad_s"], reduced["contact_gain"],
@@ -404,12 +405,13 @@ def add_fem_arguments(parser):
     parser.add_argument("--json", action="store_true",
                         help="print the figures as one JSON object")
     parser.add_argument("--output", metavar="PATH", help="where to write the plant file "
-                        "(default config/plant_fem.yaml)")
+                        "(default plant_fem.yaml in the current directory, never inside the "
+                        "installed package; make plant writes config/plant_fem.yaml)")
     parser.add_argument("--vtk", metavar="DIR",
                         help="write deformation and mode shapes for ParaView")
     parser.add_argument("--plot", metavar="FILE.png",
                         help="full against reduced frequency response")
-    parser.add_argument("--modes", type=_positive_int, default=60,
+    parser.add_argument("--modes", type=_positive_int, default=N_MODES,
                         help="short-circuit modes to compute (default 60; the plant keeps "
                              "those that carry the voltage-to-contact path)")
     parser.add_argument("--plate-cases", action="store_true",

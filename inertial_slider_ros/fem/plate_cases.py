@@ -1,6 +1,6 @@
 """Readings of the paper's 140 N plate result (322.13 nm), each computed with this FEM.
 
-The paper's mechanical model (MODEL.md section 1): the PZT plate alone, 20,000 hexahedra
+The paper's mechanical model (docs/model.md section 1): the PZT plate alone, 20,000 hexahedra
 of 0.1 mm, bottom fixed, 140 N on the top face; it reports 322.13 nm. The mean
 x-displacement of the top face on the same mesh is 224.4 nm (pure shear: 199.5 nm), and
 the mesh does not explain the gap (docs/fem_convergence.txt). This module evaluates the
@@ -52,7 +52,7 @@ def _rotate(cm, rotation=PLATE_ROTATION):
 def stiffness(variant):
     """6x6 Voigt stiffness (xx, yy, zz, yz, xz, xy) in the plate frame for one reading.
 
-    E: c^E as in MODEL.md, poling along x (the model's reading).
+    E: c^E as in docs/model.md, poling along x (the model's reading).
     D: the open-circuit stiffness c^D = c^E + e^T eps_S^-1 e (no electrodes defined).
     ansys-order: the data's 44, 55, 66 entries put into ANSYS's shear slots, which are
         ordered xy, yz, xz: the material's xz shear then gets c66, xy gets c44.

@@ -70,7 +70,7 @@ def _p(name, path, lower, upper, log, unit, typical=1.0, drive=False, fit=True):
 
 
 _TABLE = [
-    # friction (MODEL.md section 5); bounds wide enough for any dry or lubricated contact
+    # friction (docs/model.md section 5); bounds wide enough for any dry or lubricated contact
     _p("mu_static", "friction.mu_static", 1e-3, 3.0, True, ""),
     _p("mu_kinetic", "friction.mu_kinetic", 1e-3, 3.0, True, ""),
     _p("sigma0", "friction.sigma0", 1e1, 1e11, True, "N/m"),
