@@ -25,7 +25,7 @@ from inertial_slider_ros.nodes import interface as api  # noqa: E402
 from conftest import CONFIG  # noqa: E402
 
 pytestmark = pytest.mark.ros
-_BASE_DOMAIN = 40 + (os.getpid() % 20) * 3
+_BASE_DOMAIN = 30                  # tests/test_ros_control.py lists the blocks
 PAPER = os.path.join(CONFIG, "paper.yaml")
 
 

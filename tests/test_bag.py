@@ -183,7 +183,7 @@ def test_recorder_stores_live_topics(tmp_path):
     """BagRecorder's raw subscriptions over DDS keep every message; the reader decodes them."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    os.environ["ROS_DOMAIN_ID"] = str(190 + os.getpid() % 10)
+    os.environ["ROS_DOMAIN_ID"] = "190"
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -238,7 +238,7 @@ def test_demo_bag_holds_the_steps_the_demo_printed(tmp_path):
     from rosbags.typesys import Stores, get_typestore
     from inertial_slider_ros.control.recording import steps_from_positions
     proc = subprocess.run([sys.executable, "-m", "inertial_slider_ros.cli.demo", "--seconds",
-                           "2", "--warmup", "0.5", "--skip-closed-loop", "--out",
+                           "2", "--warmup", "0.5", "--skip-closed-loop", "--domain", "195", "--out",
                            str(tmp_path)], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     printed = float(re.search(r"mean step \(nm\)\s+([-\d.]+)", proc.stdout).group(1))

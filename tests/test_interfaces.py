@@ -33,7 +33,7 @@ except ImportError as error:  # a set-up defect, not a reason to skip
 pytestmark = pytest.mark.ros
 # domain ids stay within 0..232 (the RTPS port mapping allows no more); test_ros.py uses
 # 100..189
-_DOMAIN = 200 + (os.getpid() % 10) * 3
+_DOMAIN = 200                      # tests/test_ros_control.py lists the blocks
 
 
 def _fields(cls):

@@ -178,7 +178,10 @@ def test_colcon_test_runs_the_node_tests_on_the_installed_executables(built):
                            "installed_executables"],
                           cwd=ws, env=env, capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
-    assert "1 passed" in proc.stdout, proc.stdout[-4000:]
     result = subprocess.run([colcon, "test-result", "--all"], cwd=ws, env=env,
                             capture_output=True, text=True)
-    assert result.returncode == 0 and "0 failures" in result.stdout, result.stdout
+    import re
+    summary = re.search(r"Summary: (\d+) tests, (\d+) errors, (\d+) failures", result.stdout)
+    assert result.returncode == 0 and summary, result.stdout
+    ran, errors, failures = (int(g) for g in summary.groups())
+    assert ran >= 1 and errors == 0 and failures == 0, result.stdout

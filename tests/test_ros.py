@@ -29,7 +29,7 @@ from inertial_slider_ros.physics.run import simulate  # noqa: E402
 
 pytestmark = pytest.mark.ros
 # domain ids stay within 0..232 (the RTPS port mapping allows no more)
-_BASE_DOMAIN = 100 + (os.getpid() % 30) * 3
+_BASE_DOMAIN = 100                 # tests/test_ros_control.py lists the blocks
 
 
 @pytest.fixture(scope="module")

@@ -28,7 +28,9 @@ from inertial_slider_ros.control.recording import read_recording, write_recordin
 from conftest import CONFIG  # noqa: E402
 
 pytestmark = pytest.mark.ros
-_BASE_DOMAIN = 10 + (os.getpid() % 30) * 3
+# fixed blocks per test file (test_ros_control 10-19, test_action 30-39, test_ros 100-129,
+# test_trust 140-149, test_bag 190-199, test_interfaces 200-229): no two tests share one
+_BASE_DOMAIN = 10
 FAST_DIAG = ["-p", "diagnostics_rate:=10.0"]
 
 
@@ -139,7 +141,7 @@ def test_controller_refuses_invalid_parameter_updates():
     """Invalid run-time updates are refused with a reason and counted; valid ones apply."""
     from rclpy.parameter import Parameter
     from inertial_slider_ros.nodes.position_controller import PositionControllerNode
-    os.environ["ROS_DOMAIN_ID"] = str(_BASE_DOMAIN + 2)
+    os.environ["ROS_DOMAIN_ID"] = str(_BASE_DOMAIN + 3)
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
@@ -159,7 +161,7 @@ def test_controller_refuses_invalid_parameter_updates():
 
 def test_bad_start_up_parameter_is_one_line():
     """position_controller started with an out-of-range parameter exits 2 with one line."""
-    env = ros_environment(_BASE_DOMAIN + 2)
+    env = ros_environment(_BASE_DOMAIN + 4)
     proc = subprocess.run([executable("position_controller"), "--ros-args", "-p",
                            "tolerance:=-1.0"], env=env, capture_output=True, text=True,
                           timeout=120)
@@ -173,7 +175,7 @@ def test_closed_loop_faster_than_real_time(tmp_path):
     stamps' plant time, so the moves end on target with the offline loop's steps (+-2)."""
     paper = os.path.join(CONFIG, "paper.yaml")
     moves, rec, stopped = run_closed_loop_over_topics(
-        [10e-6, -3.217e-6], _BASE_DOMAIN + 2,
+        [10e-6, -3.217e-6], _BASE_DOMAIN + 5,
         sim_args=[*LOCKSTEP_SIM_ARGS, "-p", "time_scale:=3.0",
                   "-p", f"config_file:={paper}"],
         ctrl_args=FAST_DIAG + ["-p", f"config_file:={paper}"], log_dir=str(tmp_path))
@@ -192,7 +194,7 @@ def test_example_client_moves_the_slider(tmp_path):
     real nodes: two moves on target with feedback; a goal beyond the travel is rejected,
     exit status 1."""
     import sys
-    domain = _BASE_DOMAIN + 1
+    domain = _BASE_DOMAIN + 6
     env = ros_environment(domain)
     procs = start_nodes(env, (), (), str(tmp_path), second="position_controller")
     client = os.path.join(os.path.dirname(CONFIG), "examples", "move_client.py")

@@ -32,7 +32,7 @@ from inertial_slider_ros.physics.run import simulate  # noqa: E402
 from conftest import CONFIG  # noqa: E402
 
 pytestmark = pytest.mark.ros
-_BASE_DOMAIN = 140 + (os.getpid() % 20) * 4
+_BASE_DOMAIN = 140                 # tests/test_ros_control.py lists the blocks
 PAPER = os.path.join(CONFIG, "paper.yaml")
 #: slider_sim in lock step with its stream, publishing plant time on /clock.
 LOCKSTEP = [Parameter("underrun", value="wait"), Parameter("wait_timeout", value=60.0),

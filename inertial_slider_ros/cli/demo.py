@@ -35,6 +35,9 @@ def main(argv=None):
     parser.add_argument("--plot", help="the open-loop plot (default OUT/demo.png)")
     parser.add_argument("--skip-closed-loop", action="store_true",
                         help="only the open-loop part")
+    parser.add_argument("--domain", type=int, choices=range(0, 232), metavar="ID",
+                        help="ROS_DOMAIN_ID to run on (default: a random one of 100..199; "
+                        "the closed-loop part uses the next)")
     args = parser.parse_args(argv)
     args.plot = args.plot or os.path.join(args.out, "demo.png")
     from ..harness.experiments import (LOCKSTEP_GEN_ARGS, LOCKSTEP_SIM_ARGS,
@@ -42,7 +45,7 @@ def main(argv=None):
 
     config_path = default_config_path()
     config = load_config(config_path)
-    domain = random.randint(100, 199)
+    domain = random.randint(100, 199) if args.domain is None else args.domain
     print(f"demo: slider_sim + waveform_generator on ROS_DOMAIN_ID={domain} (localhost), "
           f"{config_path}, {config.waveform.shape} drive, recording {args.seconds:g} s")
     bar = Progress(100, "recording", enabled=sys.stdout.isatty())
