@@ -237,9 +237,9 @@ def test_demo_bag_holds_the_steps_the_demo_printed(tmp_path):
     rosbags = pytest.importorskip("rosbags.highlevel")
     from rosbags.typesys import Stores, get_typestore
     from inertial_slider_ros.control.recording import steps_from_positions
-    proc = subprocess.run([sys.executable, "-m", "inertial_slider_ros.cli.demo", "--seconds",
-                           "2", "--warmup", "0.5", "--skip-closed-loop", "--domain", "195", "--out",
-                           str(tmp_path)], capture_output=True, text=True, timeout=600)
+    demo = [sys.executable, "-m", "inertial_slider_ros.cli.demo", "--seconds", "2",
+            "--warmup", "0.5", "--skip-closed-loop", "--domain", "195", "--out", str(tmp_path)]
+    proc = subprocess.run(demo, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     printed = float(re.search(r"mean step \(nm\)\s+([-\d.]+)", proc.stdout).group(1))
     periods = int(re.search(r"periods\s+(\d+)", proc.stdout).group(1))
