@@ -314,40 +314,14 @@ def add_commands(subparsers, finite_float, positive_int):
     p.set_defaults(func=cmd_sweep)
 
 
-def _positive_int(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if not 1 <= value <= 100000:
-        raise argparse.ArgumentTypeError(f"{value} is out of range (1 .. 100000)")
-    return value
-
-
-def _finite_float(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} must be finite")
-    return value
-
-
 def main(argv=None):
-    """Stand-alone entry: ``python -m inertial_slider_ros.studies.cli fit|sweep ...``."""
-    parser = argparse.ArgumentParser(
-        prog="inertial-slider", description="Sweeps and fits of a device file.")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    add_commands(sub, _finite_float, _positive_int)
-    args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
-    try:
-        return args.func(args)
-    except (ConfigError, ValueError, OSError) as exc:
-        print(f"inertial-slider: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return 130
+    """Stand-alone entry, ``python -m inertial_slider_ros.studies.cli fit|sweep ...``.
+
+    The same as ``inertial-slider fit|sweep ...`` (the full command line registers these
+    commands through :func:`add_commands`).
+    """
+    from ..cli.main import main as cli_main
+    return cli_main(argv)
 
 
 if __name__ == "__main__":
