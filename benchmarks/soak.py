@@ -9,9 +9,11 @@
 one row per ``--window`` seconds: slider_sim's resident memory (/proc/<pid>/status), its
 CPU over the window as a fraction of one core (/proc/<pid>/stat), the late updates and
 stream underruns it reports in /diagnostics (added in the window, and in total), the
-plant-time / wall-time ratio, and the mean / min / max step of the window read from the
-joint states (control.recording.steps_from_positions). At the end: RSS growth from the
-first window to the last, and both nodes' exit codes after SIGINT.
+plant-time / wall-time ratio, the joint states received and missed by this process (by
+their stamps), and the mean / min / max step of the window read from the joint states
+(the rest positions after each drop, as control.recording.steps_from_positions, counted
+only between drops one period apart). At the end: RSS growth from the first window to
+the last, and both nodes' exit codes after SIGINT.
 
 (b) ``--cycles`` start/stop cycles of each of slider_sim, waveform_generator and
 position_controller, alternating SIGINT and SIGTERM. Each process is signalled only once
@@ -104,7 +106,7 @@ class Probe:
         self.executor.add_node(self.node)
         self.latest = {}              # node name -> (stamp s, values dict)
         self.chunk_stamp = -1.0       # wall time (s) of the last stream chunk seen
-        self.positions = []           # (x_s, x_a) of joint states since the last take
+        self.positions = []           # (stamp s, x_s, x_a) of joint states since the last take
         self.record_states = False
         self.node.create_subscription(DiagnosticArray, api.TOPIC_DIAGNOSTICS, self._on_diag,
                                       100)
@@ -122,7 +124,8 @@ class Probe:
 
     def _on_state(self, msg):
         if self.record_states:
-            self.positions.append((msg.position[0], msg.position[1]))
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            self.positions.append((stamp, msg.position[0], msg.position[1]))
 
     def _on_chunk(self, msg):
         self.chunk_stamp = time.time()
@@ -142,6 +145,8 @@ class Probe:
         """Spin up to ``seconds``; True as soon as ``until()`` holds."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
+            if not self.context.ok():                    # rclpy's handler saw SIGINT
+                raise KeyboardInterrupt
             self.executor.spin_once(timeout_sec=0.05)
             if until is not None and until():
                 return True
@@ -154,14 +159,27 @@ class Probe:
         entry = self.latest.get(name)
         return entry is not None and entry[0] >= wall     # one machine, one clock
 
-    def take_steps(self):
-        """Steps (m) in the joint states since the last call."""
-        from inertial_slider_ros.control.recording import steps_from_positions
-        data = np.array(self.positions).reshape(-1, 2)
+    def take_steps(self, publish_rate=1000.0):
+        """(steps m, joint states received, joint states missed) since the last call.
+
+        The steps are control.recording.steps_from_positions' differences of the rest
+        positions, kept only between successive drops one period apart (a drop that falls
+        in a gap of the received states would otherwise merge two periods into one step).
+        """
+        from inertial_slider_ros.control.recording import drop_indices
+        data = np.array(self.positions).reshape(-1, 3)
         self.positions = []
         if data.shape[0] < 10:
-            return np.empty(0), data.shape[0]
-        return steps_from_positions(data[:, 0], data[:, 1]), data.shape[0]
+            return np.empty(0), data.shape[0], 0
+        data = data[np.argsort(data[:, 0], kind="stable")]
+        missed = int(round((data[-1, 0] - data[0, 0]) * publish_rate)) + 1 - data.shape[0]
+        idx = drop_indices(data[:, 2]) + 3            # as steps_from_positions (settle 2)
+        idx = idx[idx < data.shape[0]]
+        if idx.size < 3:
+            return np.empty(0), data.shape[0], missed
+        gaps = np.diff(data[idx, 0])
+        steps = np.diff(data[idx, 1])
+        return steps[gaps < 1.5 * np.median(gaps)], data.shape[0], missed
 
     def close(self):
         """Destroy the node and shut the context down."""
@@ -191,8 +209,8 @@ def soak_run(probe, env, minutes, window, log_dir):
         print(f"RSS at start {rss0 / 1e6:.1f} MB", flush=True)
         header = (f"{'t (min)':>7s} {'RSS (MB)':>8s} {'CPU':>5s} {'late':>5s} "
                   f"{'(total)':>7s} {'underr.':>7s} {'(total)':>7s} {'plant/wall':>10s} "
-                  f"{'steps':>6s} {'mean (nm)':>9s} {'min (nm)':>8s} {'max (nm)':>8s} "
-                  f"{'load':>5s}")
+                  f"{'states':>7s} {'missed':>6s} {'steps':>6s} {'mean (nm)':>9s} "
+                  f"{'min (nm)':>8s} {'max (nm)':>8s} {'load':>5s}")
         print(header, flush=True)
         end = t0 + minutes * 60.0
         while time.monotonic() < end - 1.0:
@@ -206,13 +224,13 @@ def soak_run(probe, env, minutes, window, log_dir):
             diag = probe.latest["slider_sim"][1]
             late, under = int(diag["late_updates"]), int(diag["underruns"])
             plant = float(diag["plant_time_s"])
-            steps, n_states = probe.take_steps()
+            steps, n_states, missed = probe.take_steps()
             row = dict(t_min=(now - t0) / 60.0, rss_mb=rss_bytes(sim_pid) / 1e6,
                        cpu=(cpu - prev["cpu"]) / (now - prev["t"]),
                        late=late - prev["late"], late_total=late,
                        under=under - prev["under"], under_total=under,
                        rtf=(plant - prev["plant"]) / (now - prev["t"]),
-                       steps=steps.size, states=n_states,
+                       steps=steps.size, states=n_states, missed=missed,
                        mean_nm=float(np.mean(steps)) * 1e9 if steps.size else float("nan"),
                        min_nm=float(np.min(steps)) * 1e9 if steps.size else float("nan"),
                        max_nm=float(np.max(steps)) * 1e9 if steps.size else float("nan"),
@@ -220,7 +238,8 @@ def soak_run(probe, env, minutes, window, log_dir):
             rows.append(row)
             print(f"{row['t_min']:7.1f} {row['rss_mb']:8.1f} {row['cpu']:5.2f} "
                   f"{row['late']:5d} {row['late_total']:7d} {row['under']:7d} "
-                  f"{row['under_total']:7d} {row['rtf']:10.4f} {row['steps']:6d} "
+                  f"{row['under_total']:7d} {row['rtf']:10.4f} {row['states']:7d} "
+                  f"{row['missed']:6d} {row['steps']:6d} "
                   f"{row['mean_nm']:9.2f} {row['min_nm']:8.2f} {row['max_nm']:8.2f} "
                   f"{row['load']:5.2f}", flush=True)
             prev = dict(t=now, cpu=cpu, late=late, under=under, plant=plant)
