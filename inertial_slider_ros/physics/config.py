@@ -124,7 +124,11 @@ def _check_value(section, key, value):
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"{name}: {value!r} must be a number{unit_text} ({allowed})")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:        # an integer beyond the float range (YAML reads 1000...0 so)
+        raise ConfigError(f"{name}: an integer beyond the float range must be finite "
+                          f"({allowed}{unit_text})") from None
     if not math.isfinite(value):
         raise ConfigError(f"{name}: {value!r} must be finite ({allowed}{unit_text})")
     if not check(value):
