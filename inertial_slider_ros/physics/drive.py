@@ -74,10 +74,15 @@ class VoltageSource:
         ``final``: the burst ends with this chunk; its last value is held afterwards.
         """
         try:
-            arr = np.asarray(samples, dtype=float).ravel()
-        except (TypeError, ValueError):
+            arr = np.asarray(samples)
+        except (TypeError, ValueError):          # a ragged nesting
+            arr = None
+        # real numbers only: no text or bytes parsed as numbers, no booleans, no complex,
+        # no objects (None, integers beyond the float range)
+        if arr is None or arr.dtype.kind not in "iuf":
             self.counts["rejected_chunks"] += 1
             return "chunk is not an array of numbers"
+        arr = arr.astype(float).ravel()
         if arr.size == 0:
             self.counts["empty_chunks"] += 1
             return "empty chunk"
@@ -112,11 +117,16 @@ class VoltageSource:
 
     def set_setpoint(self, volts):
         """Command a held voltage. Returns None if accepted, else the reason."""
+        if isinstance(volts, (bool, np.bool_, str, bytes, bytearray)):
+            self.counts["rejected_setpoints"] += 1
+            return "set-point is not a number"
         try:
             value = float(volts)
         except (TypeError, ValueError):
             self.counts["rejected_setpoints"] += 1
             return "set-point is not a number"
+        except OverflowError:                    # an integer beyond the float range
+            value = math.inf
         if not math.isfinite(value):
             self.counts["rejected_setpoints"] += 1
             return "set-point is NaN or inf"
