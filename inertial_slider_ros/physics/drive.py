@@ -177,9 +177,11 @@ class VoltageSource:
 
     def _take_setpoint(self, n):
         step = self.slew_rate / self.sample_rate
-        delta = np.clip(self.setpoint - self.output, -step * n, step * n)
-        ramp = self.output + np.sign(delta) * np.minimum(np.arange(1, n + 1) * step, abs(delta))
-        return ramp
+        delta = self.setpoint - self.output
+        moved = np.arange(1, n + 1) * step
+        # the ramp ends on the set-point itself (output + delta can miss it by rounding)
+        return np.where(moved >= abs(delta), self.setpoint,
+                        self.output + math.copysign(1.0, delta) * moved)
 
     def take(self, n):
         """The next ``n`` samples on the plate (values at the ends of n sample intervals)."""
