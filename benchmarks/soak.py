@@ -9,11 +9,13 @@
 one row per ``--window`` seconds: slider_sim's resident memory (/proc/<pid>/status), its
 CPU over the window as a fraction of one core (/proc/<pid>/stat), the late updates and
 stream underruns it reports in /diagnostics (added in the window, and in total), the
-plant-time / wall-time ratio, the joint states received and missed by this process (by
-their stamps), and the mean / min / max step of the window read from the joint states
-(the rest positions after each drop, as control.recording.steps_from_positions, counted
-only between drops one period apart). At the end: RSS growth from the first window to
-the last, and both nodes' exit codes after SIGINT.
+plant-time / wall-time ratio (plant time restarts at a reset: the time before it is
+taken from a status just before the reset), the resets (slider/reset is called when the
+slider is 60 % of the way to an end stop, every ~2.5 min of stepping), the joint states
+received and missed by this process (by their stamps), and the mean / min / max step
+of the window read from the joint states (the rest positions after each drop, as
+control.recording.steps_from_positions, counted only between drops one period apart).
+At the end: RSS growth from the first window to the last, and both nodes' exit codes after SIGINT.
 
 (b) ``--cycles`` start/stop cycles of each of slider_sim, waveform_generator and
 position_controller, alternating SIGINT and SIGTERM. Each process is signalled only once
@@ -46,6 +48,9 @@ from inertial_slider_ros.harness.processes import (executable,  # noqa: E402
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 NODES = ("slider_sim", "waveform_generator", "position_controller")
+#: slider/reset is called when the slider is this fraction of the way to an end stop
+#: (the paper's drive steps it 187 nm per 15 ms period, 12.4 um/s: 200 s to the stop).
+RESET_FRACTION = float(os.environ.get("SOAK_RESET_FRACTION", "0.6"))
 #: /diagnostics status name prefix of each node that publishes one.
 STATUS_PREFIX = {"slider_sim": "slider_sim", "position_controller": "position_controller"}
 
@@ -96,11 +101,16 @@ class Probe:
         from sensor_msgs.msg import JointState
 
         from inertial_slider_ros.nodes import interface as api
+        from rclpy.signals import SignalHandlerOptions
+        from std_srvs.srv import Trigger
         self.rclpy = rclpy
         os.environ["ROS_DOMAIN_ID"] = str(domain_id)
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         self.context = rclpy.Context()
-        rclpy.init(context=self.context)
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.stop = []                # signals received: the soak ends cleanly
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda signum, frame: self.stop.append(signum))
         self.node = rclpy.create_node("soak_probe", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -108,12 +118,14 @@ class Probe:
         self.chunk_stamp = -1.0       # wall time (s) of the last stream chunk seen
         self.positions = []           # (stamp s, x_s, x_a) of joint states since the last take
         self.record_states = False
+        self.last_x = 0.0             # slider position of the newest joint state (m)
         self.node.create_subscription(DiagnosticArray, api.TOPIC_DIAGNOSTICS, self._on_diag,
                                       100)
         self.node.create_subscription(JointState, api.TOPIC_JOINT_STATES, self._on_state,
                                       api.RECORDER_QOS)
         self._api = api
         self._wave_sub = None
+        self._reset = self.node.create_client(Trigger, api.SERVICE_RESET)
 
     def _on_diag(self, msg):
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -126,6 +138,7 @@ class Probe:
         if self.record_states:
             stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             self.positions.append((stamp, msg.position[0], msg.position[1]))
+        self.last_x = msg.position[0]
 
     def _on_chunk(self, msg):
         self.chunk_stamp = time.time()
@@ -145,7 +158,7 @@ class Probe:
         """Spin up to ``seconds``; True as soon as ``until()`` holds."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            if not self.context.ok():                    # rclpy's handler saw SIGINT
+            if self.stop:
                 raise KeyboardInterrupt
             self.executor.spin_once(timeout_sec=0.05)
             if until is not None and until():
@@ -181,6 +194,19 @@ class Probe:
         steps = np.diff(data[idx, 1])
         return steps[gaps < 1.5 * np.median(gaps)], data.shape[0], missed
 
+    def fresh_status(self, name, timeout=5.0):
+        """Spin until ``name`` publishes a status stamped from now on; True if it did."""
+        wall = time.time()
+        return self.spin_for(timeout, until=lambda: self.up_since(name, wall))
+
+    def reset_plant(self, timeout=10.0):
+        """Call slider/reset (plant at rest at zero); True when it answered."""
+        from std_srvs.srv import Trigger
+        if not self._reset.wait_for_service(timeout_sec=timeout):
+            return False
+        future = self._reset.call_async(Trigger.Request())
+        return self.spin_for(timeout, until=future.done)
+
     def close(self):
         """Destroy the node and shut the context down."""
         self.executor.shutdown()
@@ -207,36 +233,57 @@ def soak_run(probe, env, minutes, window, log_dir):
                     under=int(diag["underruns"]), plant=float(diag["plant_time_s"]))
         rss0 = rss_bytes(sim_pid)
         print(f"RSS at start {rss0 / 1e6:.1f} MB", flush=True)
-        header = (f"{'t (min)':>7s} {'RSS (MB)':>8s} {'CPU':>5s} {'late':>5s} "
+        header = (f"{'t (min)':>7s} {'RSS (MB)':>8s} {'CPU':>5s} {'resets':>6s} "
+                  f"{'late':>5s} "
                   f"{'(total)':>7s} {'underr.':>7s} {'(total)':>7s} {'plant/wall':>10s} "
                   f"{'states':>7s} {'missed':>6s} {'steps':>6s} {'mean (nm)':>9s} "
                   f"{'min (nm)':>8s} {'max (nm)':>8s} {'load':>5s}")
         print(header, flush=True)
         end = t0 + minutes * 60.0
+        # the stream steps the slider 12 um/s forwards: reset it well before the end stop
+        limit = RESET_FRACTION * 0.5 * float(diag.get("travel_m", "0.005"))
         while time.monotonic() < end - 1.0:
             stop_at = min(end, time.monotonic() + window)
+            segments, resets, gained = [], 0, 0.0
             while time.monotonic() < stop_at:
                 probe.spin_for(min(5.0, stop_at - time.monotonic()))
                 if procs[0].poll() is not None or procs[1].poll() is not None:
                     raise RuntimeError("a node exited during the soak: "
                                        f"{[p.poll() for p in procs]}")
+                if abs(probe.last_x) > limit:
+                    segments.append(probe.take_steps())
+                    # plant time up to the reset: from a status published just before it
+                    probe.fresh_status("slider_sim")
+                    gained += float(probe.latest["slider_sim"][1]["plant_time_s"]) - \
+                        prev["plant"]
+                    prev["plant"] = 0.0                  # the reset restarts plant time
+                    if not probe.reset_plant():
+                        raise RuntimeError("slider/reset did not answer within 10 s")
+                    resets += 1
+                    probe.fresh_status("slider_sim")     # no status from before the reset
+                    probe.take_steps()                   # the states around the reset
+            probe.fresh_status("slider_sim")
+            segments.append(probe.take_steps())
             now, cpu = time.monotonic(), cpu_seconds(sim_pid)
             diag = probe.latest["slider_sim"][1]
             late, under = int(diag["late_updates"]), int(diag["underruns"])
             plant = float(diag["plant_time_s"])
-            steps, n_states, missed = probe.take_steps()
+            steps = np.concatenate([seg[0] for seg in segments])
+            n_states = sum(seg[1] for seg in segments)
+            missed = sum(seg[2] for seg in segments)
+            gained += plant - prev["plant"]
             row = dict(t_min=(now - t0) / 60.0, rss_mb=rss_bytes(sim_pid) / 1e6,
                        cpu=(cpu - prev["cpu"]) / (now - prev["t"]),
                        late=late - prev["late"], late_total=late,
                        under=under - prev["under"], under_total=under,
-                       rtf=(plant - prev["plant"]) / (now - prev["t"]),
+                       rtf=gained / (now - prev["t"]), resets=resets,
                        steps=steps.size, states=n_states, missed=missed,
                        mean_nm=float(np.mean(steps)) * 1e9 if steps.size else float("nan"),
                        min_nm=float(np.min(steps)) * 1e9 if steps.size else float("nan"),
                        max_nm=float(np.max(steps)) * 1e9 if steps.size else float("nan"),
                        load=load_average())
             rows.append(row)
-            print(f"{row['t_min']:7.1f} {row['rss_mb']:8.1f} {row['cpu']:5.2f} "
+            print(f"{row['t_min']:7.1f} {row['rss_mb']:8.1f} {row['cpu']:5.2f} {resets:6d} "
                   f"{row['late']:5d} {row['late_total']:7d} {row['under']:7d} "
                   f"{row['under_total']:7d} {row['rtf']:10.4f} {row['states']:7d} "
                   f"{row['missed']:6d} {row['steps']:6d} "
