@@ -42,7 +42,7 @@ class VoltageSource:
         if underrun not in ("hold", "zero"):
             raise ValueError("underrun must be 'hold' or 'zero'")
         self.sample_rate = float(sample_rate)
-        self.max_voltage = float(max_voltage)
+        self._max_voltage = _check_limit(max_voltage)
         self.slew_rate = float(slew_rate)
         self.latency = float(latency)
         self.underrun = underrun
@@ -62,6 +62,26 @@ class VoltageSource:
         self._wait = 0              # samples to hold before a new burst plays
         self._holding = False       # the buffer ran dry and the last value is held
         self._held_run = 0          # samples held in the current dry spell
+
+    @property
+    def max_voltage(self) -> float:
+        """The plate's rating (V): no sample beyond +-max_voltage reaches the plate."""
+        return self._max_voltage
+
+    @max_voltage.setter
+    def max_voltage(self, volts):
+        """Change the rating live: what is held or queued beyond it is clipped (counted)."""
+        limit = self._max_voltage = _check_limit(volts)
+        if abs(self.setpoint) > limit:
+            self.setpoint = math.copysign(limit, self.setpoint)
+            self.counts["clipped_samples"] += 1
+        if abs(self.output) > limit:
+            self.output = math.copysign(limit, self.output)
+        for chunk, _ in self._chunks:
+            over = np.abs(chunk) > limit
+            if over.any():
+                self.counts["clipped_samples"] += int(over.sum())
+                np.clip(chunk, -limit, limit, out=chunk)
 
     @property
     def buffered_seconds(self) -> float:
@@ -206,6 +226,14 @@ class VoltageSource:
 
 
 MERGE_BLOCK = 32   # samples: merged pieces are this long (one more step ladder)
+
+
+def _check_limit(volts):
+    """A plate rating (V) as a float; ValueError unless finite and > 0."""
+    value = float(volts)
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"max_voltage: {volts!r} must be finite and > 0 V")
+    return value
 
 
 def merge_collinear(samples, dt, start_value, tolerance, block=MERGE_BLOCK):
