@@ -176,7 +176,8 @@ def _check_push(source, kind, payload, final):
         assert round(source.buffered_seconds * source.sample_rate) == buffered
         return None
     values = np.asarray(payload, dtype=float).ravel()
-    over = int(np.sum(np.abs(values) > MAX_V))
+    limit = source.max_voltage
+    over = int(np.sum(np.abs(values) > limit))
     room = source.max_buffer - buffered
     dropped = max(0, values.size - room)
     assert delta["clipped_samples"] == over
@@ -186,26 +187,29 @@ def _check_push(source, kind, payload, final):
     if dropped:
         assert isinstance(reason, str) and reason
         return math.nan
-    return float(np.clip(values[-1], -MAX_V, MAX_V))
+    return float(np.clip(values[-1], -limit, limit))
 
 
 def _check_state(rig, rows=None):
+    limit = rig.source.max_voltage
     row = rig.state_row()
     assert np.all(np.isfinite(row)), row
-    assert abs(row[R_V]) <= MAX_V
+    assert abs(row[R_V]) <= limit
     half = 0.5 * rig.config.travel
     assert -half * (1 + 1e-9) <= row[R_XS] <= half * (1 + 1e-9)
     if rows is not None:
         assert np.all(np.isfinite(rows))
         # the kernel rebuilds V at a piece's end as v0 + dt (v1 - v0) / dt: exact to
         # rounding (450 V + 1 ulp = 450 + 5.7e-14 V seen), not bit-exact
-        assert np.all(np.abs(rows[:, R_V]) <= MAX_V * (1 + 1e-12)), rows[:, R_V] - MAX_V
+        assert np.all(np.abs(rows[:, R_V]) <= limit * (1 + 1e-12)), rows[:, R_V] - limit
 
 
 _OPS = st.lists(st.one_of(
     st.tuples(st.just("chunk"), chunks()),
     st.tuples(st.just("setpoint"), setpoints()),
-    st.tuples(st.just("advance"), st.integers(1, 6000))), min_size=1, max_size=8)
+    st.tuples(st.just("advance"), st.integers(1, 6000)),
+    st.tuples(st.just("limit"), st.sampled_from([1.0, 50.0, 100.0, 300.0, 450.0]))),
+    min_size=1, max_size=8)
 
 
 @settings(max_examples=_n(150), **COMMON)
@@ -220,13 +224,24 @@ _OPS = st.lists(st.one_of(
 def _prop_stream_through_rig(ops, latency):
     _count("stream chunks and set-points through a Rig")
     rig = _rig(latency)
+    rig.source.max_voltage = MAX_V
     hold = 0.0                    # what the last accepted input leaves on the plate (V)
     for op, arg in ops:
+        if op == "limit":         # slider_sim's max_voltage parameter, changed live
+            before = _snapshot(rig.source)
+            queued = np.concatenate([c for c, _ in rig.source._chunks] + [np.empty(0)])
+            held = int(abs(rig.source.setpoint) > arg)
+            rig.source.max_voltage = arg
+            assert _delta(before, rig.source)["clipped_samples"] == held + int(
+                np.sum(np.abs(queued) > arg))
+            hold = float(np.clip(hold, -arg, arg))
+            _check_state(rig)
+            continue
         if op == "chunk":
             last = _check_push(rig.source, *arg)
         elif op == "setpoint":
             last = _check_setpoint(rig.source, *arg)
-        if op != "advance":
+        if op in ("chunk", "setpoint"):
             _count(f"stream chunks and set-points through a Rig / {op}s "
                    f"{'refused' if last is None else 'accepted'}")
         else:
@@ -245,10 +260,13 @@ def _prop_stream_through_rig(ops, latency):
 
 def test_random_chunks_and_setpoints_through_a_rig(capsys):
     """Random chunks (lists, float32/int/2-D arrays, array('d'), NaN/inf, huge values,
-    empty, oversized, text, bytes, None, ragged) and set-points of random types, pushed
-    into a Rig's amplifier and advanced: never an exception, the state stays finite,
-    |V| <= 450 V, the slider within its end stops, every refusal has a reason and lands
-    in the counter the contract names, clipped and dropped samples counted exactly."""
+    empty, oversized, text, bytes, None, ragged), set-points of random types and live
+    changes of the plate's rating, pushed into a Rig's amplifier and advanced: never an
+    exception, the state stays finite, |V| <= the rating in force (also just after it was
+    lowered below a held or queued voltage), the slider within its end stops, every
+    refusal has a reason and lands in the counter the contract names, clipped and
+    dropped samples counted exactly, and once all has played the plate holds the last
+    accepted input's last value (the last input to arrive drives)."""
     _prop_stream_through_rig()
     _report(capsys, "stream chunks and set-points through a Rig", 20)
 
@@ -263,10 +281,10 @@ def _check_setpoint(source, valid, value):
         assert isinstance(reason, str) and reason
         assert delta["rejected_setpoints"] == 1 and sum(delta.values()) == 1
         return None
-    clipped = abs(float(value)) > MAX_V
+    clipped = abs(float(value)) > source.max_voltage
     assert delta["clipped_samples"] == int(clipped) and sum(delta.values()) == int(clipped)
     assert (reason is None) == (not clipped)
-    assert abs(source.setpoint) <= MAX_V
+    assert abs(source.setpoint) <= source.max_voltage
     if not clipped:
         assert source.setpoint == float(value)
     return source.setpoint
