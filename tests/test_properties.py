@@ -490,6 +490,7 @@ def _check_node_state(name, node):
         expect_v = (values["max_voltage"] if values["max_voltage"] > 0
                     else node.config.max_voltage)
         assert src.max_voltage == expect_v and math.isfinite(src.max_voltage)
+        assert abs(src.setpoint) <= src.max_voltage and abs(src.output) <= src.max_voltage
         tick = 1.0 / min(values["publish_rate"], values["update_rate"])
         assert math.isclose(_timer_period(node.timer), tick, rel_tol=1e-6)
         assert math.isclose(_timer_period(node.diag_timer), 1.0 / values["diagnostics_rate"],
@@ -545,6 +546,8 @@ def _prop_parameters(executor, nodes):
         _count("parameter updates on SliderSim and PositionControllerNode")
         node = nodes[which]
         updates = data.draw(parameter_updates(node.specs))
+        if which == "slider_sim":         # a voltage on the plate for max_voltage to cut
+            node.source.set_setpoint(data.draw(st.floats(-MAX_V, MAX_V)))
         before = node.rejected_params
         old = dict(node.values)
         results = node.set_parameters([Parameter(n, value=v) for n, v in updates])
