@@ -15,7 +15,10 @@ slider is 60 % of the way to an end stop, every ~2.5 min of stepping), the joint
 received and missed by this process (by their stamps), and the mean / min / max step
 of the window read from the joint states (the rest positions after each drop, as
 control.recording.steps_from_positions, counted only between drops one period apart).
-At the end: RSS growth from the first window to the last, and both nodes' exit codes after SIGINT.
+The last two columns: the window's actual length and the longest time this process went
+without spinning (a starved probe misses joint states; the node's own figures do not
+depend on it). At the end: RSS growth from the first window to the last, and both
+nodes' exit codes after SIGINT.
 
 (b) ``--cycles`` start/stop cycles of each of slider_sim, waveform_generator and
 position_controller, alternating SIGINT and SIGTERM. Each process is signalled only once
@@ -119,6 +122,7 @@ class Probe:
         self.positions = []           # (stamp s, x_s, x_a) of joint states since the last take
         self.record_states = False
         self.last_x = 0.0             # slider position of the newest joint state (m)
+        self.longest_gap = 0.0        # longest time between two spins of this probe (s)
         self.node.create_subscription(DiagnosticArray, api.TOPIC_DIAGNOSTICS, self._on_diag,
                                       100)
         self.node.create_subscription(JointState, api.TOPIC_JOINT_STATES, self._on_state,
@@ -157,10 +161,14 @@ class Probe:
     def spin_for(self, seconds, until=None):
         """Spin up to ``seconds``; True as soon as ``until()`` holds."""
         end = time.monotonic() + seconds
+        last = time.monotonic()
         while time.monotonic() < end:
             if self.stop:
                 raise KeyboardInterrupt
             self.executor.spin_once(timeout_sec=0.05)
+            now = time.monotonic()
+            self.longest_gap = max(self.longest_gap, now - last)   # this process starved?
+            last = now
             if until is not None and until():
                 return True
         return until is None
@@ -237,7 +245,8 @@ def soak_run(probe, env, minutes, window, log_dir):
                   f"{'late':>5s} "
                   f"{'(total)':>7s} {'underr.':>7s} {'(total)':>7s} {'plant/wall':>10s} "
                   f"{'states':>7s} {'missed':>6s} {'steps':>6s} {'mean (nm)':>9s} "
-                  f"{'min (nm)':>8s} {'max (nm)':>8s} {'load':>5s}")
+                  f"{'min (nm)':>8s} {'max (nm)':>8s} {'load':>5s} {'win (s)':>7s} "
+                  f"{'gap (s)':>7s}")
         print(header, flush=True)
         end = t0 + minutes * 60.0
         # the stream steps the slider 12 um/s forwards: reset it well before the end stop
@@ -273,6 +282,7 @@ def soak_run(probe, env, minutes, window, log_dir):
             missed = sum(seg[2] for seg in segments)
             gained += plant - prev["plant"]
             row = dict(t_min=(now - t0) / 60.0, rss_mb=rss_bytes(sim_pid) / 1e6,
+                       length_s=now - prev["t"], gap_s=probe.longest_gap,
                        cpu=(cpu - prev["cpu"]) / (now - prev["t"]),
                        late=late - prev["late"], late_total=late,
                        under=under - prev["under"], under_total=under,
@@ -288,8 +298,10 @@ def soak_run(probe, env, minutes, window, log_dir):
                   f"{row['under_total']:7d} {row['rtf']:10.4f} {row['states']:7d} "
                   f"{row['missed']:6d} {row['steps']:6d} "
                   f"{row['mean_nm']:9.2f} {row['min_nm']:8.2f} {row['max_nm']:8.2f} "
-                  f"{row['load']:5.2f}", flush=True)
+                  f"{row['load']:5.2f} {row['length_s']:7.1f} {row['gap_s']:7.2f}",
+                  flush=True)
             prev = dict(t=now, cpu=cpu, late=late, under=under, plant=plant)
+            probe.longest_gap = 0.0
         if rows:
             growth = rows[-1]["rss_mb"] - rows[0]["rss_mb"]
             span_h = (rows[-1]["t_min"] - rows[0]["t_min"]) / 60.0
