@@ -25,7 +25,9 @@ position_controller, alternating SIGINT and SIGTERM. Each process is signalled o
 it is up: its first /diagnostics status (slider_sim, position_controller) or its first
 stream chunk (waveform_generator, which has no diagnostics), stamped after its start.
 Counted per node: exit codes (all must be 0), exits that needed SIGKILL, processes that
-never came up, and output holding 'Traceback'.
+never came up, output holding 'Traceback', and cycles in which this probe itself was not
+running for more than 5 s (seen stopped from outside on the shared machine: it then
+waits again, up to three times, rather than call the node "not up").
 
 The machine may be shared: each row also shows the 1-minute load average.
 """
@@ -324,8 +326,15 @@ def one_cycle(probe, name, env, sig, log_path, up_timeout=60.0, exit_timeout=15.
         proc = subprocess.Popen([executable(name)], env=env, stdout=log,
                                 stderr=subprocess.STDOUT)
         t0 = time.monotonic()
-        up = probe.spin_for(up_timeout, until=lambda: probe.up_since(name, wall)
-                            or proc.poll() is not None)
+        stalled = 0
+        probe.longest_gap = 0.0
+        while True:
+            up = probe.spin_for(up_timeout, until=lambda: probe.up_since(name, wall)
+                                or proc.poll() is not None)
+            if up or probe.longest_gap < 5.0 or stalled >= 3:
+                break
+            stalled += 1          # this process was not running (stopped from outside)
+            probe.longest_gap = 0.0
         up = up and proc.poll() is None
         t_up = time.monotonic() - t0
         killed = False
@@ -343,7 +352,7 @@ def one_cycle(probe, name, env, sig, log_path, up_timeout=60.0, exit_timeout=15.
     with open(log_path, errors="replace") as log:
         text = log.read()
     return dict(code=code, up=up, killed=killed, traceback="Traceback" in text,
-                t_up=t_up, t_exit=t_exit, log=log_path)
+                t_up=t_up, t_exit=t_exit, log=log_path, stalled=stalled)
 
 
 def cycles(probe, env, count, names, log_dir):
@@ -355,7 +364,7 @@ def cycles(probe, env, count, names, log_dir):
         codes = collections.Counter()
         by_signal = collections.Counter()
         bad = []
-        ups, exits = [], []
+        ups, exits, stalls = [], [], 0
         print(f"(b) {name}: {count} start/stop cycles, SIGINT and SIGTERM alternating",
               flush=True)
         for i in range(count):
@@ -366,11 +375,15 @@ def cycles(probe, env, count, names, log_dir):
             by_signal[(sig.name, res["code"])] += 1
             ups.append(res["t_up"])
             exits.append(res["t_exit"])
+            stalls += bool(res["stalled"])
             if res["code"] != 0 or not res["up"] or res["killed"] or res["traceback"]:
                 bad.append((i, sig.name, res))
-                print(f"  cycle {i}: {sig.name} -> exit {res['code']}, up {res['up']}, "
-                      f"killed {res['killed']}, Traceback {res['traceback']} "
-                      f"({res['log']})", flush=True)
+                print(f"  cycle {i}: {sig.name} -> exit {res['code']}, up {res['up']} "
+                      f"after {res['t_up']:.1f} s, killed {res['killed']}, Traceback "
+                      f"{res['traceback']} ({res['log']})", flush=True)
+            elif res["stalled"]:
+                print(f"  cycle {i}: this probe was not running for a while (up after "
+                      f"{res['t_up']:.1f} s); exit {res['code']}", flush=True)
             else:
                 os.remove(log_path)
             if (i + 1) % 5 == 0 or i + 1 == count:
@@ -379,18 +392,18 @@ def cycles(probe, env, count, names, log_dir):
             probe.spin_for(0.2)                          # drain the last messages
         summary[name] = dict(cycles=count, codes=dict(codes), by_signal=dict(by_signal),
                              not_up=sum(1 for b in bad if not b[2]["up"]),
-                             killed=sum(1 for b in bad if b[2]["killed"]),
+                             killed=sum(1 for b in bad if b[2]["killed"]), stalls=stalls,
                              tracebacks=sum(1 for b in bad if b[2]["traceback"]),
                              up_s=(min(ups), float(np.median(ups)), max(ups)),
                              exit_s=(min(exits), float(np.median(exits)), max(exits)))
     probe.watch_stream(False)
     print(f"{'node':>20s} {'cycles':>6s} {'exit 0':>6s} {'other':>6s} {'not up':>6s} "
-          f"{'SIGKILL':>7s} {'Traceback':>9s} {'up s (min/med/max)':>20s} "
+          f"{'SIGKILL':>7s} {'Traceback':>9s} {'stalls':>6s} {'up s (min/med/max)':>20s} "
           f"{'exit s (min/med/max)':>22s}")
     for name, s in summary.items():
         zero = s["codes"].get(0, 0)
         print(f"{name:>20s} {s['cycles']:6d} {zero:6d} {s['cycles'] - zero:6d} "
-              f"{s['not_up']:6d} {s['killed']:7d} {s['tracebacks']:9d} "
+              f"{s['not_up']:6d} {s['killed']:7d} {s['tracebacks']:9d} {s['stalls']:6d} "
               f"{'/'.join(f'{v:.2f}' for v in s['up_s']):>20s} "
               f"{'/'.join(f'{v:.2f}' for v in s['exit_s']):>22s}", flush=True)
     return summary
