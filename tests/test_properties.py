@@ -584,6 +584,7 @@ def _prop_parameters(executor, nodes):
     prop()
 
 
+@pytest.mark.ros
 def test_random_parameter_updates_on_real_nodes(ros_nodes, capsys):
     """Random batches of updates (declared names, values of every ROS parameter type:
     bools, huge integers, NaN/inf, out-of-range and in-range floats, strings, lists, None)
