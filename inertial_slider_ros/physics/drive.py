@@ -42,7 +42,7 @@ class VoltageSource:
         if underrun not in ("hold", "zero"):
             raise ValueError("underrun must be 'hold' or 'zero'")
         self.sample_rate = float(sample_rate)
-        self.max_voltage = float(max_voltage)
+        self._max_voltage = _check_limit(max_voltage)
         self.slew_rate = float(slew_rate)
         self.latency = float(latency)
         self.underrun = underrun
@@ -79,6 +79,26 @@ class VoltageSource:
         return self._wait + self._buffered
 
     @property
+    def max_voltage(self) -> float:
+        """The plate's rating (V): no sample beyond +-max_voltage reaches the plate."""
+        return self._max_voltage
+
+    @max_voltage.setter
+    def max_voltage(self, volts):
+        """Change the rating live: what is held or queued beyond it is clipped (counted)."""
+        limit = self._max_voltage = _check_limit(volts)
+        if abs(self.setpoint) > limit:
+            self.setpoint = math.copysign(limit, self.setpoint)
+            self.counts["clipped_samples"] += 1
+        if abs(self.output) > limit:
+            self.output = math.copysign(limit, self.output)
+        for chunk, _ in self._chunks:
+            over = np.abs(chunk) > limit
+            if over.any():
+                self.counts["clipped_samples"] += int(over.sum())
+                np.clip(chunk, -limit, limit, out=chunk)
+
+    @property
     def buffered_seconds(self) -> float:
         """Stream samples waiting, in seconds."""
         return self._buffered / self.sample_rate
@@ -89,10 +109,15 @@ class VoltageSource:
         ``final``: the burst ends with this chunk; its last value is held afterwards.
         """
         try:
-            arr = np.asarray(samples, dtype=float).ravel()
-        except (TypeError, ValueError):
+            arr = np.asarray(samples)
+        except (TypeError, ValueError):          # a ragged nesting
+            arr = None
+        # real numbers only: no text or bytes parsed as numbers, no booleans, no complex,
+        # no objects (None, integers beyond the float range)
+        if arr is None or arr.dtype.kind not in "iuf":
             self.counts["rejected_chunks"] += 1
             return "chunk is not an array of numbers"
+        arr = arr.astype(float).ravel()
         if arr.size == 0:
             self.counts["empty_chunks"] += 1
             return "empty chunk"
@@ -127,11 +152,16 @@ class VoltageSource:
 
     def set_setpoint(self, volts):
         """Command a held voltage. Returns None if accepted, else the reason."""
+        if isinstance(volts, (bool, np.bool_, str, bytes, bytearray)):
+            self.counts["rejected_setpoints"] += 1
+            return "set-point is not a number"
         try:
             value = float(volts)
         except (TypeError, ValueError):
             self.counts["rejected_setpoints"] += 1
             return "set-point is not a number"
+        except OverflowError:                    # an integer beyond the float range
+            value = math.inf
         if not math.isfinite(value):
             self.counts["rejected_setpoints"] += 1
             return "set-point is NaN or inf"
@@ -182,9 +212,11 @@ class VoltageSource:
 
     def _take_setpoint(self, n):
         step = self.slew_rate / self.sample_rate
-        delta = np.clip(self.setpoint - self.output, -step * n, step * n)
-        ramp = self.output + np.sign(delta) * np.minimum(np.arange(1, n + 1) * step, abs(delta))
-        return ramp
+        delta = self.setpoint - self.output
+        moved = np.arange(1, n + 1) * step
+        # the ramp ends on the set-point itself (output + delta can miss it by rounding)
+        return np.where(moved >= abs(delta), self.setpoint,
+                        self.output + math.copysign(1.0, delta) * moved)
 
     def take(self, n):
         """The next ``n`` samples on the plate (values at the ends of n sample intervals)."""
@@ -209,6 +241,14 @@ class VoltageSource:
 
 
 MERGE_BLOCK = 32   # samples: merged pieces are this long (one more step ladder)
+
+
+def _check_limit(volts):
+    """A plate rating (V) as a float; ValueError unless finite and > 0."""
+    value = float(volts)
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"max_voltage: {volts!r} must be finite and > 0 V")
+    return value
 
 
 def merge_collinear(samples, dt, start_value, tolerance, block=MERGE_BLOCK):
