@@ -432,7 +432,7 @@ def _make_graph():
 
     from inertial_slider_ros.nodes.position_controller import PositionControllerNode
     from inertial_slider_ros.nodes.slider_sim import SliderSim
-    os.environ["ROS_DOMAIN_ID"] = str(200 + os.getpid() % 30)
+    os.environ["ROS_DOMAIN_ID"] = "160"          # tests/test_ros_control.py lists the blocks
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     context = rclpy.Context()
     rclpy.init(context=context)

@@ -29,6 +29,7 @@ from conftest import CONFIG  # noqa: E402
 
 pytestmark = pytest.mark.ros
 # fixed blocks per test file (test_ros_control 10-19, test_action 30-39, test_ros 100-129,
+# test_properties 160,
 # test_trust 140-149, test_bag 190-199, test_interfaces 200-229): no two tests share one
 _BASE_DOMAIN = 10
 FAST_DIAG = ["-p", "diagnostics_rate:=10.0"]

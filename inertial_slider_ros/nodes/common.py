@@ -69,7 +69,9 @@ class ParameterSpec:
                 return f"{name} must be a whole number"
             if not math.isfinite(value):
                 return f"{name} must be finite"
-            if self.low is not None and not (self.low <= value <= self.high):
+            if self.low is not None and not (self.low <= value <= self.high) and not \
+                    any(math.isclose(value, b, rel_tol=1e-6) for b in (self.low, self.high)):
+                # (rclpy's descriptor check accepts 1e-6 relative beyond a bound: so do we)
                 return f"{name}={value} is out of range [{self.low}, {self.high}]"
             return None
         if not isinstance(value, str):

@@ -84,6 +84,8 @@ def decode_chunk(msg):
     layout = msg.layout.dim
     if layout and layout[0].size not in (0, len(msg.data)):
         raise ValueError("layout size does not match the data length")
+    if msg.layout.data_offset:
+        raise ValueError("layout data_offset is not supported (it must be 0)")
     final = bool(layout) and layout[0].label == BURST_END_LABEL
     return msg.data, final
 

@@ -70,7 +70,7 @@ def parameter_specs():
         "slew_rate": ParameterSpec(1e8, "amplifier slew rate for set-points (V/s)", 1.0,
                                    1e12),
         "max_voltage": ParameterSpec(-1.0, "plate voltage limit (V); beyond it commands are "
-                                     "clipped; -1 takes the config's (default 450 V)",
+                                     "clipped; <= 0 takes the config's (default 450 V)",
                                      -1.0, 5000.0),
         "time_scale": ParameterSpec(1.0, "plant seconds per wall-clock second (1 = real "
                                     "time)", 0.01, 1000.0),
@@ -94,7 +94,7 @@ class SliderSim(ParameterNode):
         self.values = declare_all(self, self.specs)
         self.config = load_config(self.values["config_file"])
         max_v = self.values["max_voltage"]
-        if max_v < 0:
+        if max_v <= 0:
             max_v = self.config.max_voltage or DEFAULT_MAX_VOLTAGE
         underrun = "hold" if self.values["underrun"] == "wait" else self.values["underrun"]
         self.rig = Rig(self.config, self.values["sample_rate"], max_v,
@@ -290,6 +290,9 @@ class SliderSim(ParameterNode):
 
     def apply_parameters(self, params):
         """Post-set: apply the accepted values."""
+        if any(p.name == "use_sim_time" for p in params):
+            # another clock: keep plant time where it is on the new one
+            self.wall0 = self._wall() - self.plant_time() / self.values["time_scale"]
         accepted = accepted_values(self.specs, params)
         self.values.update(accepted)
         src = self.source
