@@ -47,33 +47,16 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
-from inertial_slider_ros.harness.processes import (executable,  # noqa: E402
-                                                   ros_environment, start_nodes,
-                                                   stop_nodes)
+from inertial_slider_ros.harness.processes import (cpu_seconds, executable,  # noqa: E402
+                                                   ros_environment, rss_bytes,
+                                                   start_nodes, stop_nodes)
 
-CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 NODES = ("slider_sim", "waveform_generator", "position_controller")
 #: slider/reset is called when the slider is this fraction of the way to an end stop
 #: (the paper's drive steps it 187 nm per 15 ms period, 12.4 um/s: 200 s to the stop).
 RESET_FRACTION = float(os.environ.get("SOAK_RESET_FRACTION", "0.6"))
 #: /diagnostics status name prefix of each node that publishes one.
 STATUS_PREFIX = {"slider_sim": "slider_sim", "position_controller": "position_controller"}
-
-
-def cpu_seconds(pid):
-    """User + system CPU seconds of a process (/proc/<pid>/stat fields 14 and 15)."""
-    with open(f"/proc/{pid}/stat") as handle:
-        fields = handle.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
-
-
-def rss_bytes(pid):
-    """Resident set size of a process (VmRSS)."""
-    with open(f"/proc/{pid}/status") as handle:
-        for line in handle:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) * 1024
-    return 0
 
 
 def load_average():

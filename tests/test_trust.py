@@ -60,21 +60,27 @@ def _generator(graph, name="waveform_generator", *extra):
                              Parameter("config_file", value=PAPER), *extra]))
 
 
+def _counted_periods(graph, sim, n):
+    """A counted generator on the graph runs n periods into sim; waits until they played."""
+    gen = _generator(graph, "waveform_generator", Parameter("continuous", value=False))
+    pub = graph.node.create_publisher(Int64, api.TOPIC_STEPS, api.COMMAND_QOS)
+    assert graph.spin_for(60.0, until=lambda: pub.get_subscription_count() > 0
+                          and gen.pub.get_subscription_count() > 0 and sim.plant_time() > 0)
+    pub.publish(Int64(data=n))
+    assert graph.spin_for(30.0, until=lambda: sim.source.mode == "stream")
+    assert graph.spin_for(600.0, until=lambda: sim.source.mode == "setpoint"
+                          and gen.stream.idle)
+    graph.spin_for(0.3)
+    return gen
+
+
 @pytest.mark.parametrize("graph", [0], indirect=True)
 def test_generator_follows_the_plant_clock_at_time_scale_10(graph):
     """waveform_generator under use_sim_time paces itself by slider_sim's /clock at
     time_scale 10: 20 counted periods arrive whole, without an underrun, and move the
     slider by the offline core's 20 steps (within 0.2 %), however loaded the machine."""
     sim = _sim(graph, Parameter("time_scale", value=10.0))
-    gen = _generator(graph, "waveform_generator", Parameter("continuous", value=False))
-    pub = graph.node.create_publisher(Int64, api.TOPIC_STEPS, api.COMMAND_QOS)
-    assert graph.spin_for(60.0, until=lambda: pub.get_subscription_count() > 0
-                          and gen.pub.get_subscription_count() > 0 and sim.plant_time() > 0)
-    pub.publish(Int64(data=20))
-    assert graph.spin_for(30.0, until=lambda: sim.source.mode == "stream")
-    assert graph.spin_for(600.0, until=lambda: sim.source.mode == "setpoint"
-                          and gen.stream.idle)
-    graph.spin_for(0.2)
+    _counted_periods(graph, sim, 20)
     expected = simulate(load_config(PAPER), 20).final_position_m
     assert sim.sim.snapshot()["x_s"] == pytest.approx(expected, rel=2e-3)
     assert sim.source.counts["underruns"] == 0
@@ -168,15 +174,7 @@ def test_state_file_keeps_the_position_across_a_restart(graph, tmp_path):
     slider is where it was, to the last bit, and the plate holds its voltage."""
     path = tmp_path / "sim_state.yaml"
     sim = _sim_with_state(graph, path)
-    gen = _generator(graph, "waveform_generator", Parameter("continuous", value=False))
-    pub = graph.node.create_publisher(Int64, api.TOPIC_STEPS, api.COMMAND_QOS)
-    assert graph.spin_for(60.0, until=lambda: pub.get_subscription_count() > 0
-                          and gen.pub.get_subscription_count() > 0 and sim.plant_time() > 0)
-    pub.publish(Int64(data=5))
-    assert graph.spin_for(30.0, until=lambda: sim.source.mode == "stream")
-    assert graph.spin_for(300.0, until=lambda: sim.source.mode == "setpoint"
-                          and gen.stream.idle)
-    graph.spin_for(0.3)
+    _counted_periods(graph, sim, 5)
     before = sim.sim.snapshot()["x_s"]
     assert before > 4 * 1.5e-7
     sim.on_shutdown()

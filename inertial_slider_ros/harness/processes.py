@@ -72,3 +72,19 @@ def stop_nodes(procs, timeout=5.0):
             code = p.wait()
         result.append((code, time.monotonic() - t0))
     return result
+
+
+def cpu_seconds(pid):
+    """User + system CPU seconds of a process (/proc/<pid>/stat fields 14 and 15)."""
+    with open(f"/proc/{pid}/stat") as handle:
+        fields = handle.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def rss_bytes(pid):
+    """Resident set size of a process (VmRSS), in bytes."""
+    with open(f"/proc/{pid}/status") as handle:
+        for line in handle:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) * 1024
+    return 0

@@ -276,6 +276,22 @@ class ParameterNode(Node):
         return super().add_post_set_parameters_callback(
             self._guard(callback, "parameter update"))
 
+    def apply_housekeeping(self, accepted):
+        """Apply the parameters every node shares.
+
+        The diagnostics rate and window and the state save period (the node's
+        ``diag_timer``, ``recent`` and ``save_timer``).
+        """
+        if "diagnostics_rate" in accepted:
+            self.diag_timer = replace_timer(self, self.diag_timer,
+                                            1.0 / accepted["diagnostics_rate"],
+                                            self.on_diagnostics)
+        if "diagnostics_window" in accepted:
+            self.recent.window = accepted["diagnostics_window"]
+        if "state_save_period" in accepted and getattr(self, "save_timer", None) is not None:
+            self.save_timer = replace_timer(self, self.save_timer,
+                                            accepted["state_save_period"], self.save_state)
+
     def hardware_id(self):
         """This node's hardware_id in /diagnostics."""
         return f"{HARDWARE_ID}:{self.get_fully_qualified_name()}"

@@ -36,7 +36,7 @@ from ..physics.waveforms import SHAPES
 from . import interface as api
 from .common import (ParameterNode, ParameterSpec, RecentEvents, StateFile, Throttle,
                      accepted_values, declare_all, declare_config_file, publish_status,
-                     replace_timer, spin_node, validate_updates)
+                     spin_node, validate_updates)
 
 #: Samples per published stream message (50 ms at 250 kHz).
 CHUNK_SAMPLES = 12500
@@ -411,15 +411,7 @@ class PositionControllerNode(ParameterNode):
         changes = {k: v for k, v in accepted.items() if k in SETTING_NAMES}
         if changes:
             self.ctrl.update_settings(**changes)
-        if "diagnostics_rate" in accepted:
-            self.diag_timer = replace_timer(self, self.diag_timer,
-                                            1.0 / accepted["diagnostics_rate"],
-                                            self.on_diagnostics)
-        if "diagnostics_window" in accepted:
-            self.recent.window = accepted["diagnostics_window"]
-        if "state_save_period" in accepted and self.save_timer is not None:
-            self.save_timer = replace_timer(self, self.save_timer,
-                                            accepted["state_save_period"], self.save_state)
+        self.apply_housekeeping(accepted)
 
     def on_diagnostics(self):
         """State, target, error, steps, settling time, refusals."""

@@ -307,17 +307,9 @@ class SliderSim(ParameterNode):
         if "publish_rate" in accepted or "update_rate" in accepted:
             self.next_publish = math.ceil(self.plant_time() * self.values["publish_rate"])
             self.timer = replace_timer(self, self.timer, self._tick_period(), self.on_tick)
-        if "diagnostics_rate" in accepted:
-            self.diag_timer = replace_timer(self, self.diag_timer,
-                                            1.0 / accepted["diagnostics_rate"],
-                                            self.on_diagnostics)
-        if "diagnostics_window" in accepted:
-            self.recent.window = accepted["diagnostics_window"]
+        self.apply_housekeeping(accepted)
         if "underrun" in accepted:
             src.underrun = "hold" if accepted["underrun"] == "wait" else accepted["underrun"]
-        if "state_save_period" in accepted and self.save_timer is not None:
-            self.save_timer = replace_timer(self, self.save_timer,
-                                            accepted["state_save_period"], self.save_state)
 
     def _tick_period(self):
         return 1.0 / min(self.values["publish_rate"], self.values["update_rate"])
