@@ -31,10 +31,10 @@ docs: $(STAMP)
 	mkdir -p docs
 	( $(CLI) compare config/paper.yaml --cycles 5 --plot docs/compare_paper.png && \
 	  $(CLI) simulate config/paper.yaml --cycles 3 --plot docs/simulate_paper.png && \
-	  $(CLI) sweep config/paper.yaml --param amplitude --start 0.05 --stop 300 --points 24 --plot docs/sweep_amplitude.png && \
-	  $(CLI) sweep config/paper.yaml --param drop_time --start 1e-6 --stop 12e-3 --points 20 --plot docs/sweep_drop_time.png && \
-	  $(CLI) sweep config/paper.yaml --param rise_time --start 0.5e-3 --stop 50e-3 --points 14 --plot docs/sweep_rise_time.png && \
-	  $(CLI) sweep config/paper.yaml --param slider_mass --start 1e-5 --stop 1e-2 --points 16 --plot docs/sweep_slider_mass.png \
+	  $(CLI) sweep config/paper.yaml --no-cache --param amplitude --start 0.05 --stop 300 --points 24 --plot docs/sweep_amplitude.png && \
+	  $(CLI) sweep config/paper.yaml --no-cache --param drop_time --start 1e-6 --stop 12e-3 --points 20 --plot docs/sweep_drop_time.png && \
+	  $(CLI) sweep config/paper.yaml --no-cache --param rise_time --start 0.5e-3 --stop 50e-3 --points 14 --plot docs/sweep_rise_time.png && \
+	  $(CLI) sweep config/paper.yaml --no-cache --param slider_mass --start 1e-5 --stop 1e-2 --points 16 --plot docs/sweep_slider_mass.png \
 	) > docs/cli_output.txt
 	$(CLI) compare config/paper_fem.yaml --cycles 5 --plot docs/compare_paper_fem.png > docs/compare_fem.txt
 
