@@ -134,10 +134,9 @@ class Probe:
 
     def watch_stream(self, on):
         """Subscribe to (or leave) the stream topic: waveform_generator's sign of life."""
-        from std_msgs.msg import Float64MultiArray
         if on and self._wave_sub is None:
             self._wave_sub = self.node.create_subscription(
-                Float64MultiArray, self._api.TOPIC_WAVEFORM, self._on_chunk,
+                self._api.VoltageChunk, self._api.TOPIC_CHUNKS, self._on_chunk,
                 self._api.COMMAND_QOS)
         elif not on and self._wave_sub is not None:
             self.node.destroy_subscription(self._wave_sub)
