@@ -157,7 +157,7 @@ def test_a_second_driver_is_refused_and_told(graph):
     assert graph.spin_for(60.0, until=lambda: second.refused_by_sim > 0
                           and sim.refused_drivers > 0)
     assert graph.spin_for(300.0, until=lambda: rec.steps(skip_s=0.5).size >= 5)
-    assert sim.driver[0].endswith("gen_a") and first.refused_by_sim == 0
+    assert sim.driver["name"].endswith("gen_a") and first.refused_by_sim == 0
     steps = rec.steps(skip_s=0.5)
     offline = simulate(load_config(PAPER), 6).mean_step_m
     assert np.all(np.abs(steps / offline - 1.0) < 2e-3)

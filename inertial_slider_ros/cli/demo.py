@@ -27,7 +27,8 @@ OUT = os.path.join(os.getcwd(), "out")
 def main(argv=None):
     """Run the demo; exit status 0 when the topic result agrees with the offline one."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=8.0, help="recording length")
+    parser.add_argument("--seconds", type=float, default=8.0,
+                        help="recording length (s of plant time)")
     parser.add_argument("--warmup", type=float, default=1.5,
                         help="plant seconds left out at the start (stream settling)")
     parser.add_argument("--out", default=OUT, help="folder for the plots, the recordings "
@@ -47,7 +48,8 @@ def main(argv=None):
     config = load_config(config_path)
     domain = random.randint(100, 199) if args.domain is None else args.domain
     print(f"demo: slider_sim + waveform_generator on ROS_DOMAIN_ID={domain} (localhost), "
-          f"{config_path}, {config.waveform.shape} drive, recording {args.seconds:g} s")
+          f"{config_path}, {config.waveform.shape} drive, recording {args.seconds:g} s of plant "
+          "time")
     bar = Progress(100, "recording", enabled=sys.stdout.isatty())
     state = {"done": 0}
 
@@ -68,7 +70,8 @@ def main(argv=None):
     recording, stopped = run_topic_experiment(args.seconds + args.warmup, domain,
                                               log_dir=log_dir, progress=progress, bag=bag,
                                               sim_args=LOCKSTEP_SIM_ARGS,
-                                              gen_args=LOCKSTEP_GEN_ARGS)
+                                              gen_args=LOCKSTEP_GEN_ARGS, plant_time=True,
+                                              timeout=600.0)
     data = recording.array()
     steps = recording.steps(skip_s=args.warmup)
     if steps.size < 3:

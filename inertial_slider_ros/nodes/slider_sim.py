@@ -105,7 +105,7 @@ class SliderSim(ParameterNode):
         self.waits = 0                           # updates that waited for the stream
         self.waiting_since = None
         self.refused_drivers = 0                 # chunks and set-points of a second source
-        self.driver = None                       # [node name, wall time of its last chunk]
+        self.driver = None                       # {gids, name, last: wall time of its chunk}
         self._names = {}                         # publisher gid -> node name
         self.recent = RecentEvents(self.values["diagnostics_window"])
         self.state_file = StateFile(self.values["state_file"], "slider_sim", self.get_logger())
@@ -166,7 +166,7 @@ class SliderSim(ParameterNode):
 
     # -- one driver at a time -------------------------------------------------------------
     def _source(self, topic, gid):
-        """The node that published a message (its name, or its gid while unknown)."""
+        """(gid, node name or None while the graph does not know it) of a publisher."""
         if gid is None:
             return None
         if gid not in self._names:
@@ -175,24 +175,49 @@ class SliderSim(ParameterNode):
                     continue            # the graph does not know the node's name yet
                 ns = info.node_namespace.rstrip("/")
                 self._names[bytes(info.endpoint_gid)] = f"{ns}/{info.node_name}"
-        return self._names.get(gid, f"publisher {gid.hex()[:12]}")
+        return gid, self._names.get(gid)
+
+    @staticmethod
+    def _label(source):
+        return source[1] or f"publisher {source[0].hex()[:12]}"
+
+    def _same_driver(self, source):
+        """Whether ``source`` is the driver: one of its publishers, or the same node."""
+        d = self.driver
+        if source[0] in d["gids"]:
+            return True
+        if source[1] is not None and source[1] == d["name"]:
+            d["gids"].add(source[0])     # another publisher of the same node
+            return True
+        return False
 
     def _foreign(self, source):
         """The name of the driver that holds the amplifier, if it is not ``source``."""
         d = self.driver
-        if d is None or source is None or d[0] == source:
+        if d is None or source is None or self._same_driver(source):
             return None
-        if time.monotonic() - d[1] > self.values["driver_hold"] and (
+        if time.monotonic() - d["last"] > self.values["driver_hold"] and (
                 self.source.mode != "stream" or self.source.playable_samples == 0):
             return None                 # its burst is over and it has been quiet
-        return d[0]
+        return d["name"] or f"publisher {next(iter(d['gids'])).hex()[:12]}"
+
+    def _take_driver(self, source):
+        """``source``'s stream plays: it drives the axis (its name learnt when known)."""
+        d = self.driver
+        if d is None or not self._same_driver(source):
+            self.driver = d = {"gids": {source[0]}, "name": source[1], "last": 0.0}
+            self.get_logger().info(f"the stream of {self._label(source)} drives the axis")
+        if d["name"] is None and source[1] is not None:
+            d["name"] = source[1]
+        d["last"] = time.monotonic()
 
     def _refuse_driver(self, source, kind, owner):
         self.refused_drivers += 1
-        reason = f"{kind} from {source} refused: {owner} is driving this axis"
-        if self.throttle.ready(f"driver {source}"):
+        name = self._label(source)
+        reason = f"{kind} from {name} refused: {owner} is driving this axis"
+        if self.throttle.ready(f"driver {name}"):
             self.get_logger().warning(f"{reason} (counted in /diagnostics)")
-            self.pub_refused.publish(String(data=f"{source}: {reason}"))
+            self.pub_refused.publish(String(data=f"{name}: {reason}"))
 
     @staticmethod
     def _gid(info):
@@ -225,10 +250,7 @@ class SliderSim(ParameterNode):
         if reason:
             self._refused("waveform chunk", reason)
         if source is not None:
-            if self.driver is None or self.driver[0] != source:
-                self.driver = [source, 0.0]
-                self.get_logger().info(f"the stream of {source} drives the axis")
-            self.driver[1] = time.monotonic()
+            self._take_driver(source)
 
     def on_setpoint(self, msg, info):
         """Hold a voltage set-point (refused while another source's stream plays)."""
@@ -397,7 +419,7 @@ class SliderSim(ParameterNode):
             "plant_time_s": f"{plant:.6f}",
             "late_updates": str(self.late_updates),
             "stream_waits": str(self.waits),
-            "driver": self.driver[0] if self.driver else "",
+            "driver": (self.driver["name"] or "an unnamed publisher") if self.driver else "",
             "refused_driver_inputs": str(self.refused_drivers),
             "callback_errors": str(self.callback_errors),
             "last_callback_error": self.last_callback_error,
