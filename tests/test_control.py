@@ -214,3 +214,18 @@ def test_target_before_the_first_measurement_starts_with_it(paper):
     commands = ctrl.update(0.25, 0.0)
     assert ctrl.move.start_time == 0.25 and ctrl.move.start_position == 0.0
     assert commands and ctrl.state in ("stepping", "fine")
+
+
+def test_a_drained_stream_goes_on_without_a_new_latency():
+    """The amplifier: a chunk that arrives when the buffer has been drained exactly (no
+    sample held: a simulator in lock step waits there) continues the stream at once; only
+    a new burst (after a final chunk, or after holding for a second) waits the latency."""
+    src = VoltageSource(1000.0, 100.0, latency=0.005)
+    src.push_chunk([1.0, 2.0])
+    assert np.allclose(src.take(7), [0, 0, 0, 0, 0, 1, 2])      # a new burst: 5 ms first
+    src.push_chunk([3.0, 4.0])                                  # drained exactly: go on
+    assert np.allclose(src.take(2), [3, 4]) and src.counts["underruns"] == 0
+    src.take(1500)                                              # a silence of 1.5 s, held
+    src.push_chunk([5.0])
+    again = src.take(6)                                         # a new burst again: 5 ms
+    assert again[-1] == 5.0 and np.all(again[:5] != 5.0)

@@ -141,8 +141,11 @@ class VoltageSource:
             gap = self._holding and self._held_run < self.sample_rate    # held < 1 s
             if gap:
                 self.counts["underruns"] += 1        # a stream that was late: play at once
-            elif self.mode != "stream" or self._buffered == 0:
-                self._wait = int(round(self.latency * self.sample_rate))   # a new burst
+            elif self.mode != "stream" or self._holding:
+                # a new burst: after a burst's end or a set-point, or after a silence of
+                # a second or more; a stream whose buffer was drained exactly (a simulator
+                # in lock step waits at its end) goes on without a pause
+                self._wait = int(round(self.latency * self.sample_rate))
             self._holding = False
             self._held_run = 0
             self.mode = "stream"
