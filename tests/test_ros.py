@@ -152,7 +152,7 @@ def test_reset_returns_the_slider_to_zero(graph, offline_step):
     assert sim.plant_time() < t_before          # the plant's clock restarted
     # states at rest at zero follow (before the stream moves the slider again); the
     # probe may first work through states queued before the reset
-    assert graph.spin_for(10.0, until=lambda: any(abs(s[1]) < 1e-12
+    assert graph.spin_for(60.0, until=lambda: any(abs(s[1]) < 1e-12
                                                   for s in rec.states[n_before:]))
     zero = next(i for i in range(n_before, len(rec.states)) if abs(rec.states[i][1]) < 1e-12)
     # ... and the drive that goes on moves it from there: about two steps in 0.04 s

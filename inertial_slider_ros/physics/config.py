@@ -109,6 +109,12 @@ DEFAULT_MAX_VOLTAGE = 450.0
 DEFAULT_TRAVEL = 5.0e-3
 
 
+def _shown(value, limit=60):
+    """repr of a value for a one-line message, shortened if it is long."""
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit - 12]}...({len(text)} chars)"
+
+
 def _check_value(section, key, value):
     """Validate one value against the schema; return it converted."""
     _, kind, check, allowed, unit = _SCHEMA[section][key]
@@ -116,23 +122,25 @@ def _check_value(section, key, value):
     unit_text = f" {unit}" if unit else ""
     if kind == "choice":
         if value not in check or isinstance(value, bool):
-            raise ConfigError(f"{name}: {value!r} is not one of {', '.join(map(str, check))}")
+            raise ConfigError(f"{name}: {_shown(value)} is not one of "
+                              f"{', '.join(map(str, check))}")
         return value
     if kind == "str":
         if not isinstance(value, str) or not value:
-            raise ConfigError(f"{name}: {value!r} must be a non-empty string (a file name)")
+            raise ConfigError(f"{name}: {_shown(value)} must be a non-empty string (a file name)")
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{name}: {value!r} must be a number{unit_text} ({allowed})")
+        raise ConfigError(f"{name}: {_shown(value)} must be a number{unit_text} ({allowed})")
     try:
         value = float(value)
     except OverflowError:        # an integer beyond the float range (YAML reads 1000...0 so)
         raise ConfigError(f"{name}: an integer beyond the float range must be finite "
                           f"({allowed}{unit_text})") from None
     if not math.isfinite(value):
-        raise ConfigError(f"{name}: {value!r} must be finite ({allowed}{unit_text})")
+        raise ConfigError(f"{name}: {_shown(value)} must be finite ({allowed}{unit_text})")
     if not check(value):
-        raise ConfigError(f"{name}: {value!r} is out of range (must be {allowed}{unit_text})")
+        raise ConfigError(f"{name}: {_shown(value)} is out of range (must be "
+                          f"{allowed}{unit_text})")
     return value
 
 
