@@ -110,7 +110,7 @@ DEFAULT_TRAVEL = 5.0e-3
 
 
 def _shown(value, limit=60):
-    """repr of a value for a one-line message, shortened if it is long."""
+    """The repr of a value for a one-line message, shortened if it is long."""
     text = repr(value)
     return text if len(text) <= limit else f"{text[:limit - 12]}...({len(text)} chars)"
 
