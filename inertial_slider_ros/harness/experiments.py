@@ -27,7 +27,6 @@ LOCKSTEP_SIM_ARGS = ("-p", "underrun:=wait", "-p", "wait_timeout:=60.0",
 LOCKSTEP_GEN_ARGS = ("-p", "use_sim_time:=true")
 
 
-#: What a bag of an experiment holds: (topic, message class, QoS).
 def bag_topics():
     """The topics :func:`run_topic_experiment` writes to a bag, with their QoS."""
     from diagnostic_msgs.msg import DiagnosticArray
