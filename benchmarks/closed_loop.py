@@ -39,32 +39,34 @@ MOVES = (10e-6, -3.217e-6)
 FAST_MOVES = (10e-6, -3.217e-6, 40e-6, -40e-6, 50e-9)
 
 
-def fast_loop(time_scale, domain, receiver="auto", repeats=1):
-    """Part 3: the lumped plant at ``time_scale`` over DDS against the offline loop; lines."""
+def fast_loop(time_scale, domain, repeats=1, joint_state_rate=50.0):
+    """Part 3: the lumped plant at ``time_scale`` over DDS against the offline loop; lines.
+
+    slider_sim publishes joint states at ``joint_state_rate`` (Hz of plant time): nothing
+    in this loop reads them (the controller reads slider/monitor, the step counts come
+    from its goals), and at 1 kHz they are 20,000 messages per wall second at 20x.
+    """
     from inertial_slider_ros.harness.experiments import (LOCKSTEP_SIM_ARGS,
                                                          run_moves_over_action)
     paper = os.path.join(HERE, "..", "config", "paper.yaml")
     paper = os.path.abspath(paper)
-    sim_command = None
-    with open(os.path.join(HERE, "..", "inertial_slider_ros", "nodes", "slider_sim.py")) as f:
-        knows = "drive_command" in f.read()
-    if receiver == "command_sim" or (receiver == "auto" and not knows):
-        sim_command = [sys.executable, os.path.join(HERE, "..", "tests", "command_sim.py")]
     offline, _ = run_closed_loop(load_config(paper), FAST_MOVES, hold_time=0.3,
                                  parametric=True)
     lines = [f"3. Faster than real time: paper.yaml (lumped) at time_scale {time_scale:g} on "
              "/clock, lock step (underrun wait), slider_sim updating at 1 kHz of wall time;",
              "   position_controller on use_sim_time sending DriveCommands, moves as move_to "
-             f"goals (receiver: {'tests/command_sim.py' if sim_command else 'slider_sim'})",
-             f"   `benchmarks/closed_loop.py --fast-only --time-scale {time_scale:g}`; "
+             f"goals; joint states at {joint_state_rate:g} Hz of plant time",
+             f"   `benchmarks/closed_loop.py --fast-only --time-scale {time_scale:g} "
+             f"--joint-state-rate {joint_state_rate:g} --repeats {repeats}`; "
              f"load: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}", ""]
     lines.append("        target   outcome     steps (offline)   error nm (offline)   "
                  "plant s    wall s   plant/wall")
     for r in range(repeats):
         results, rec, stopped = run_moves_over_action(
-            FAST_MOVES, domain + r, sim_command=sim_command,
+            FAST_MOVES, domain + r,
             sim_args=[*LOCKSTEP_SIM_ARGS, "-p", f"time_scale:={float(time_scale)}",
-                      "-p", "update_rate:=1000.0", "-p", f"config_file:={paper}"],
+                      "-p", "update_rate:=1000.0", "-p", f"config_file:={paper}",
+                      "-p", f"joint_state_rate:={float(joint_state_rate)}"],
             ctrl_args=["-p", f"config_file:={paper}", "-p", "use_sim_time:=true"])
         plant = wall = 0.0
         same = 0
@@ -107,14 +109,15 @@ def main():
     parser.add_argument("--time-scale", type=float, default=20.0,
                         help="part 3: plant seconds per wall second (default %(default)s)")
     parser.add_argument("--repeats", type=int, default=1, help="part 3: runs")
-    parser.add_argument("--receiver", choices=("auto", "slider_sim", "command_sim"),
-                        default="auto", help="part 3: what plays the DriveCommands (auto: "
-                        "slider_sim if it knows them, else tests/command_sim.py)")
+    parser.add_argument("--joint-state-rate", type=float, default=50.0,
+                        help="part 3: slider_sim's joint_state_rate (Hz of plant time; "
+                        "default %(default)s: nothing in the loop reads them)")
     args = parser.parse_args()
     if not 0.01 <= args.time_scale <= 1000.0:
         parser.error(f"--time-scale: {args.time_scale:g} is outside [0.01, 1000]")
     if args.fast_only:
-        text = "\n".join(fast_loop(args.time_scale, 51, args.receiver, args.repeats)) + "\n"
+        lines = fast_loop(args.time_scale, 51, args.repeats, args.joint_state_rate)
+        text = "\n".join(lines) + "\n"
         print(text)
         with open(os.path.join(args.docs, "closed_loop_fast.txt"), "w",
                   encoding="utf-8") as handle:
@@ -192,8 +195,8 @@ def main():
     plot_target_sweep(os.path.join(args.docs, "closed_loop_sweep.png"), sweep,
                       settings.tolerance, title, others=topics)
     if not args.skip_topics:
-        lines += [""] + fast_loop(args.time_scale, args.domain + 2, args.receiver,
-                                  args.repeats)
+        lines += [""] + fast_loop(args.time_scale, args.domain + 2, args.repeats,
+                                  args.joint_state_rate)
     text = "\n".join(lines) + "\n"
     print(text)
     with open(os.path.join(args.docs, "closed_loop.txt"), "w", encoding="utf-8") as handle:

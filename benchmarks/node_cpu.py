@@ -1,7 +1,7 @@
 """CPU of the nodes (issue 11's table): slider_sim, waveform_generator, position_controller.
 
     .venv/bin/python benchmarks/node_cpu.py [--base /tmp/base-drivers] [--seconds 20]
-        [--repeats 3] [--receiver auto|slider_sim|command_sim] [--out docs/node_cpu.txt]
+        [--repeats 3] [--out docs/node_cpu.txt]
 
 Scenarios, each the installed executables on a private ROS domain (51-59) with a probe in
 this process that reads slider_sim's plant time from /diagnostics:
@@ -15,10 +15,8 @@ Each scenario runs with the code of ``--base`` (a checkout of the baseline, e.g.
 worktree add /tmp/base-drivers c0bb850``, put first on PYTHONPATH) and with this tree,
 alternately, ``--repeats`` times; the table gives the medians of each process's CPU (a
 fraction of one core, over the run less its first ``--warmup`` seconds) and the plant /
-wall ratio. The new drivers send DriveCommands; their receiver is slider_sim if this
-tree's slider_sim plays them, else tests/command_sim.py (slider_sim playing commands as
-their samples), which ``--receiver`` can force. The load (``uptime``) is printed before
-and after.
+wall ratio. The new drivers send DriveCommands, which this tree's slider_sim plays. The
+load (``uptime``) is printed before and after.
 """
 
 import argparse
@@ -43,17 +41,7 @@ SCENARIOS = {
 }
 
 
-def receiver_command(tree, choice):
-    """The command line of the receiver for the new drivers (None: installed slider_sim)."""
-    if choice == "auto":
-        with open(os.path.join(tree, "inertial_slider_ros", "nodes", "slider_sim.py")) as f:
-            choice = "slider_sim" if "drive_command" in f.read() else "command_sim"
-    if choice == "slider_sim":
-        return None
-    return [sys.executable, os.path.join(tree, "tests", "command_sim.py")]
-
-
-def run_once(tree, scenario, seconds, warmup, domain, sim_command=None):
+def run_once(tree, scenario, seconds, warmup, domain):
     """One run: {sim, driver: CPU fraction of one core; ratio: plant / wall time}."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -64,7 +52,7 @@ def run_once(tree, scenario, seconds, warmup, domain, sim_command=None):
     env["PYTHONPATH"] = tree + os.pathsep + env.get("PYTHONPATH", "")
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
     procs = start_nodes(env, ["-p", f"config_file:={path}"], ["-p", f"config_file:={path}"],
-                        second=second, sim_command=sim_command)
+                        second=second)
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node("cpu_probe", context=context)
@@ -128,8 +116,6 @@ def main():
     parser.add_argument("--warmup", type=float, default=5.0, help="s not measured")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--scenarios", default="fem,lumped,moves")
-    parser.add_argument("--receiver", choices=("auto", "slider_sim", "command_sim"),
-                        default="auto", help="what plays the new drivers' commands")
     parser.add_argument("--out", default=None, help="also write the table here")
     args = parser.parse_args()
     scenarios = [s for s in args.scenarios.split(",") if s]
@@ -141,12 +127,9 @@ def main():
     if not os.path.isdir(os.path.join(args.base, "inertial_slider_ros")):
         parser.error(f"--base: {args.base} is no checkout (git worktree add {args.base} "
                      "c0bb850)")
-    receiver = receiver_command(ROOT, args.receiver)
     import rclpy.executors  # noqa: F401  (rclpy.executors used in run_once)
     lines = [f"# benchmarks/node_cpu.py --seconds {args.seconds:g} --repeats {args.repeats}"
-             f" (base {args.base}: {git_head(args.base)}; new {git_head(ROOT)}; receiver "
-             f"of the new drivers' commands: "
-             f"{'slider_sim' if receiver is None else 'tests/command_sim.py'})",
+             f" (base {args.base}: {git_head(args.base)}; new {git_head(ROOT)})",
              f"# load before: {uptime()}"]
     print("\n".join(lines), flush=True)
     runs = {}
@@ -154,8 +137,7 @@ def main():
     for r in range(args.repeats):
         for s in scenarios:
             for version, tree in (("base", args.base), ("new", ROOT)):
-                res = run_once(tree, s, args.seconds, args.warmup, domain,
-                               receiver if version == "new" else None)
+                res = run_once(tree, s, args.seconds, args.warmup, domain)
                 domain = 54 + (domain - 53) % 5
                 runs.setdefault((s, version), []).append(res)
                 lines.append(f"  repeat {r + 1}/{args.repeats} {s:6s} {version:4s}: "
