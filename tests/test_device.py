@@ -14,7 +14,7 @@ import pytest
 
 from conftest import CONFIG
 from inertial_slider_ros.physics.config import ConfigError, parse_config, read_yaml
-from inertial_slider_ros.physics.drive import Amplifier, VoltageSource
+from inertial_slider_ros.physics.drive import DEFAULT_SAMPLE_RATE, Amplifier, VoltageSource
 from inertial_slider_ros.physics.rig import R_V, R_XM, R_XS, Rig
 from inertial_slider_ros.physics.run import drive_pieces, simulate
 from inertial_slider_ros.physics.sensor import Sensor, quantise
@@ -297,3 +297,30 @@ def test_explicit_ideal_keys_reproduce_the_paper_bit_for_bit(path):
                    environment={"temperature": 293.15, "drift": 0.0})
     assert ideal.is_ideal
     assert simulate(ideal, 2).steps_m == simulate(device(path), 2).steps_m
+
+
+def test_drive_commands_pass_the_realistic_amplifier_as_the_stream_does():
+    """Second method: with 0.5 V rms amplifier noise and a 5 mA current limit (the 298 V
+    drop takes 30 us), three periods played as a DriveCommand and the same periods pushed
+    as a 250 kHz sample stream go through one seeded amplifier each: the plate voltage at
+    every millisecond agrees to 1e-9 V and the slider to 1e-13 m. Both show the amplifier:
+    the plate departs from the waveform's closed form by about the noise, and the step is
+    smaller than the ideal amplifier's (the stretched drop)."""
+    config = device(amplifier={"noise": 0.5, "max_current": 0.005}, seed=7)
+    wf = config.waveform
+    fs = DEFAULT_SAMPLE_RATE
+    instants = np.arange(1, int(round(3 * wf.period * 1000)) + 1) * int(fs / 1000)
+    commanded = Rig(config)
+    assert commanded.drive_command(wf.shape, wf.amplitude, wf.rise_time, wf.drop_time,
+                                   wf.delay_time, 3) is None
+    rows_c = commanded.advance_to(instants)
+    streamed = Rig(config, latency=0.0)
+    streamed.source.push_chunk(np.tile(period_samples(wf, fs), 3), final=True)
+    rows_s = streamed.advance_to(instants)
+    assert np.max(np.abs(rows_c[:, R_V] - rows_s[:, R_V])) < 1e-9
+    assert np.max(np.abs(rows_c[:, R_XS] - rows_s[:, R_XS])) < 1e-13
+    clean = np.array([wf.voltage(t) for t in instants / fs])
+    assert 0.3 < np.sqrt(np.mean((rows_c[:, R_V] - clean) ** 2)) < 0.7
+    ideal = Rig(device())
+    ideal.drive_command(wf.shape, wf.amplitude, wf.rise_time, wf.drop_time, wf.delay_time, 3)
+    assert rows_c[-1, R_XS] < ideal.advance_to(instants)[-1, R_XS] - 1e-9

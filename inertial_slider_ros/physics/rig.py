@@ -22,14 +22,15 @@ waveform's own analytic pieces (:meth:`Waveform.pieces`, as the offline
 :func:`~inertial_slider_ros.physics.run.simulate` does), cut only at the instants a state is
 asked for, into blocks of a power of two of sample intervals so that the kernel's step
 matrices stay few. Its times are whole sample intervals (rounded to the nearest, at least
-one for the rise and the drop).
+one for the rise and the drop). A realistic amplifier (noise, current limit) acts on
+samples: then the command's periods are sampled and pass it as a stream's would.
 """
 
 import math
 
 import numpy as np
 
-from .drive import DEFAULT_SAMPLE_RATE, Amplifier, VoltageSource
+from .drive import DEFAULT_SAMPLE_RATE, MERGE_BLOCK, Amplifier, VoltageSource, merge_collinear
 from .integrator import O_F, O_V, O_VA, O_VS, O_XA, O_XS
 from .run import make_simulator
 from .sensor import Sensor
@@ -89,6 +90,13 @@ def piece_end_voltage(row, s=None):
     s = row[0] if s is None else s
     value = row[1] + s * (row[2] + s * (row[3] + s * row[4]))
     return float(value + (row[5] * math.exp(row[6] * s) if row[5] != 0.0 else 0.0))
+
+
+def sample_segment(row, offset, count, fs):
+    """A piece row's voltage at the ends of ``count`` sample intervals after ``offset``."""
+    s = (offset + np.arange(1, count + 1)) / fs
+    value = row[1] + s * (row[2] + s * (row[3] + s * row[4]))
+    return value + (row[5] * np.exp(row[6] * s) if row[5] != 0.0 else 0.0)
 
 
 def power_blocks(count, limit=MAX_COMMAND_BLOCK):
@@ -480,10 +488,12 @@ class Rig:
                     runs = self.program.take(cut - pos,
                                              stop_at_period_end=self.pending is not None)
                     taken = sum(k for _, _, k in runs)
-                    if runs:
+                    if runs and self.source.amplifier is not None:
+                        parts.append(self._amplified(runs))
+                    elif runs:
                         row, offset, k = runs[-1]
                         self.source.output = piece_end_voltage(row, (offset + k) / fs)
-                    parts.extend(runs)
+                        parts.extend(runs)
                     pos += taken
                     if self.program.done:
                         self.program = None
@@ -514,6 +524,24 @@ class Rig:
         picks = np.searchsorted(ends, bounds[~now])
         rows[~now, 1:R_XM] = out[picks][:, _FROM_OUT]
         self.samples_done += pos
+
+    def _amplified(self, runs):
+        """(pieces, counts) of command runs through a realistic amplifier.
+
+        Its current limit and noise act on samples (as on a stream): the runs' analytic
+        segments are sampled at the sample instants, passed through the
+        :class:`~inertial_slider_ros.physics.drive.Amplifier` and merged back into linear
+        pieces where they are collinear, the stream's own path. The ideal amplifier (the
+        default) never comes here: its commands play as analytic pieces.
+        """
+        fs = self.source.sample_rate
+        samples = np.concatenate([sample_segment(row, offset, k, fs)
+                                  for row, offset, k in runs])
+        out = self.source.amplifier.apply(samples, fs, self.source.output,
+                                          self.source.max_voltage)
+        pieces = merge_collinear(out, 1.0 / fs, self.source.output, 1e-6, MERGE_BLOCK)
+        self.source.output = float(out[-1])
+        return pieces, np.rint(pieces[:, 0] * fs).astype(np.int64)
 
     def advance_by(self, samples) -> np.ndarray:
         """Advance by ``samples`` sample intervals; the state row at the end."""
