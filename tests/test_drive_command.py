@@ -166,6 +166,40 @@ def test_a_saved_command_resumes_where_it_was(config):
     assert ra[-1, R_XS] < -2e-7                          # it went on moving backwards
 
 
+def test_a_saved_waiting_command_waits_again_after_the_import(config):
+    """A command stamped 20 ms ahead, saved 10 ms before it starts, and one that waits
+    for the running period's end, saved mid-period: a fresh rig importing each save goes
+    on identically (it starts the command at the same sample), and a save that cannot
+    be a waiting command is refused by field."""
+    wf = config.waveform
+    a = Rig(config)
+    assert _command(a, wf, 2, start=a.samples_done + 5000) is None
+    _run_ms(a, 10)
+    saved = a.export_state()
+    assert saved["pending_drive"]["start_in"] == 2500 and "drive" not in saved
+    b = Rig(config)
+    b.import_state(saved)
+    assert b.command_mode == "pending"
+    ra, rb = _run_ms(a, 40), _run_ms(b, 40)
+    np.testing.assert_allclose(rb[:, 1:], ra[:, 1:], rtol=1e-12, atol=1e-18)
+    assert ra[-1, R_XS] > 1e-7                           # the command did play
+    c = Rig(config)
+    assert _command(c, wf, 3) is None
+    _run_ms(c, 5)
+    assert _command(c, wf, -2) is None                   # waits for the period's end
+    saved = c.export_state()
+    assert saved["drive"]["periods_left"] == 3 and saved["pending_drive"]["start_in"] == 0
+    d = Rig(config)
+    d.import_state(saved)
+    rc, rd = _run_ms(c, 45), _run_ms(d, 45)
+    np.testing.assert_allclose(rd[:, 1:], rc[:, 1:], rtol=1e-12, atol=1e-18)
+    assert rc[-1, R_XS] < rc[10, R_XS]                   # the replacing command reversed it
+    for key, value in (("start_in", -1), ("shape", "wobble"), ("periods_left", "x")):
+        bad = {**saved, "pending_drive": {**saved["pending_drive"], key: value}}
+        with pytest.raises(ValueError, match="pending_drive"):
+            Rig(config).import_state(bad)
+
+
 def test_power_blocks_cover_the_count():
     """Blocks are powers of two, largest first, at most the limit, summing to the count."""
     for n in (1, 2, 3, 250, 3751, 12345):

@@ -264,11 +264,17 @@ class Rig:
     def export_state(self) -> dict:
         """Plant state and plate voltage as plain numbers (see :meth:`import_state`).
 
-        A drive command that plays is saved with it (``drive``) and resumes on import.
+        A drive command that plays is saved with it (``drive``) and resumes on import; one
+        that waits for its start or for the running period's end (``pending_drive``, with
+        ``start_in``: samples from now) waits again after the import.
         """
         state = {"plant": self.sim.export_state(), "voltage_V": float(self.source.output)}
         if self.program is not None:
             state["drive"] = self.program.export()
+        if self.pending is not None:
+            program, begin = self.pending
+            state["pending_drive"] = {**program.export(),
+                                      "start_in": int(max(0, begin - self.samples_done))}
         return state
 
     # -- drive commands ---------------------------------------------------------------------
@@ -399,11 +405,30 @@ class Rig:
                              f"+-{self.source.max_voltage:g} V")
         drive = saved.get("drive")
         program = self._restored_program(drive, volts) if drive is not None else None
+        waiting = saved.get("pending_drive")
+        pending = self._restored_pending(waiting) if waiting is not None else None
         self.reset()
         self.sim.import_state(saved["plant"])
         self.source.output = self.source.setpoint = volts
         self.sensor.last = float(self.sim.snapshot()["x_s"])
         self.program = program
+        self.pending = pending
+
+    def _restored_pending(self, drive):
+        """(program, start sample) of a saved ``pending_drive``; ValueError if it does not fit.
+
+        The command starts afresh when due (with its ramp from the voltage held then).
+        """
+        try:
+            wf, live = self.command_waveform(*(drive[k] for k in COMMAND_FIELDS),
+                                             direction=int(drive["direction"]))
+            left, start_in = int(drive["periods_left"]), int(drive["start_in"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"pending_drive: {exc}") from None
+        if start_in < 0:
+            raise ValueError(f"pending_drive: start_in {start_in} must be >= 0")
+        return (DriveProgram(wf, None if left < 0 else left, self.source.sample_rate,
+                             live=live), start_in)
 
     def _restored_program(self, drive, volts):
         """The DriveProgram of a saved ``drive`` entry; ValueError if it does not fit."""
