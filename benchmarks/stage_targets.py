@@ -234,11 +234,11 @@ def run_over_dds(args, stage, axes, longest):
          "-p", f"config_file:={stage_path}", "-p", f"time_scale:={args.time_scale}"],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)]
     for a in axes:
-        device = os.path.abspath(a.config.path) if getattr(a.config, "path", None) else None
+        # the stage file and the axis: the controller sees the axis's overrides (payload,
+        # incline, preload) and seed, as slider_sim simulates it
         cmd = [executable("position_controller"), "--ros-args", "-r", f"__ns:=/{a.name}",
-               "-p", "use_sim_time:=true"]
-        if device:
-            cmd += ["-p", f"config_file:={device}"]
+               "-p", "use_sim_time:=true", "-p", f"config_file:={stage_path}",
+               "-p", f"axis:={a.name}"]
         procs.append(subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
                                       stderr=subprocess.STDOUT))
     graph = Graph("stage_targets_dds", None, args.domain)

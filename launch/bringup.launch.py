@@ -13,8 +13,9 @@ config/nodes.yaml), ``namespace`` (topics and services move under it), ``use_sim
 file to record to; empty: no recording).
 
 With a stage file, slider_sim serves every axis A under ``A/`` and one driver is started
-per axis in the namespace ``<namespace>/A`` with that axis's device file as its
-``config_file`` (docs/interfaces.md, "Stage file"); robot_state_publisher gets
+per axis in the namespace ``<namespace>/A`` with the stage file as its ``config_file``
+and ``axis:=A`` (the axis's device with the stage's overrides; docs/interfaces.md,
+"Stage file"); robot_state_publisher gets
 ``urdf/<stage file name>.urdf`` when the package installs one. Needs launch_ros and
 robot_state_publisher, which a ROS 2 installation has.
 """
@@ -59,11 +60,14 @@ def _nodes(context):
                     parameters=[params, {"config_file": config, "publish_clock": sim_time,
                                          "underrun": "wait" if sim_time else "hold"}])]
     if driver != "none":
-        for axis, device in axes or [("", config)]:
+        # each driver reads the stage file for its axis: the axis's device with the
+        # stage's overrides (payload, incline, preload) and seed, as slider_sim has it
+        for axis, _ in axes or [("", config)]:
             actions.append(Node(package="inertial_slider_ros", executable=driver, name=driver,
                                 namespace=f"{namespace}/{axis}".rstrip("/") or None,
                                 output="screen", parameters=[params, {
-                                    "config_file": device, "use_sim_time": sim_time}]))
+                                    "config_file": config, "axis": axis,
+                                    "use_sim_time": sim_time}]))
     if axes is None:
         urdf = os.path.join(share, "urdf", "inertial_slider.urdf")
     else:

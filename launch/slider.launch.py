@@ -5,7 +5,8 @@
     ros2 topic pub --once /slider/target std_msgs/msg/Float64 "{data: 10.0e-6}"
 
 With a stage file as ``config_file``, one driver per axis A in the namespace ``/A`` (with
-that axis's device file), e.g. ``ros2 topic pub --once /x/slider/target ...``.
+the stage file and ``axis:=A``: the axis's device with the stage's overrides), e.g.
+``ros2 topic pub --once /x/slider/target ...``.
 Needs launch_ros, which a ROS 2 installation has (it is not among the PyPI wheels).
 """
 
@@ -32,10 +33,10 @@ def _nodes(context):
         axes = [(a["name"], os.path.join(folder, a["config"])) for a in data["stage"]["axes"]]
     actions = [Node(package="inertial_slider_ros", executable="slider_sim", name="slider_sim",
                     parameters=[params, {"config_file": config}], output="screen")]
-    for axis, device in axes:
+    for axis, _ in axes:       # the stage file and its axis: the overrides apply
         actions.append(Node(package="inertial_slider_ros", executable=driver, name=driver,
                             namespace=f"/{axis}" if axis else None, output="screen",
-                            parameters=[params, {"config_file": device}]))
+                            parameters=[params, {"config_file": config, "axis": axis}]))
     return actions
 
 

@@ -59,9 +59,9 @@ def test_launch_file_names_only_what_exists(path):
         tree = ast.parse(handle.read())
     declared = {
         "slider_sim": set(slider_sim.parameter_specs()),
-        "waveform_generator": {"config_file"} | set(waveform_generator.parameter_specs(
+        "waveform_generator": {"config_file", "axis"} | set(waveform_generator.parameter_specs(
             Waveform())),
-        "position_controller": {"config_file"} | set(position_controller.parameter_specs(
+        "position_controller": {"config_file", "axis"} | set(position_controller.parameter_specs(
             position_controller.ControllerSettings())),
     }
     choices = [c for c in _calls(tree, "DeclareLaunchArgument")

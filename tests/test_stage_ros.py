@@ -127,7 +127,8 @@ def test_stage_topics_names_one_axis_driven_and_reset(stage_file):
 
 def test_drivers_in_an_axis_namespace_drive_that_axis(stage_file):
     """waveform_generator in /x (in this process, four counted periods) and the installed
-    position_controller started with ``--ros-args -r __ns:=/y`` (a 3 um target), in lock
+    position_controller started with ``--ros-args -r __ns:=/y`` and the stage file (the
+    namespace names its axis; a 3 um target), in lock
     step: x moves by four offline periods (2 %), y reaches its target within 10 nm with
     the controller on target, z stays exactly at zero."""
     import subprocess
@@ -150,7 +151,7 @@ def test_drivers_in_an_axis_namespace_drive_that_axis(stage_file):
                                           Parameter("continuous", value=False)]))
         ctrl = subprocess.Popen(
             [executable("position_controller"), "--ros-args", "-r", "__ns:=/y", "-p",
-             f"config_file:={device}", "-p", "use_sim_time:=true"],
+             f"config_file:={stage_file}", "-p", "use_sim_time:=true"],
             env=ros_environment(DOMAINS[1]), stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT, text=True)
         state = []
@@ -240,23 +241,68 @@ def _launch_nodes(path, arguments, monkeypatch):
             if isinstance(a, Recorded) and "executable" in a.kwargs]
 
 
+def test_a_driver_given_the_stage_and_its_axis_sees_the_axis_overrides(tmp_path):
+    """position_controller and waveform_generator with a stage file and ``axis``: the
+    controller knows z's incline (90 deg, the stage's override; the device file is
+    level), also when only its namespace /z names the axis; the generator its drive; with
+    a device file the axis selects nothing; a stage file without an axis or with an
+    unknown one is refused with a line naming the axes."""
+    from inertial_slider_ros.nodes.position_controller import PositionControllerNode
+    from inertial_slider_ros.nodes.waveform_generator import WaveformGenerator
+    from inertial_slider_ros.physics.config import ConfigError
+    shutil.copy(PAPER, tmp_path / "paper.yaml")
+    stage = tmp_path / "stage.yaml"
+    stage.write_text("stage:\n  axes:\n    - name: x\n      config: paper.yaml\n"
+                     "    - name: z\n      config: paper.yaml\n      incline: 90.0\n"
+                     "      payload: 1.0e-4\n      preload: 0.02\n")
+    g = Graph("probe", domain_id=DOMAINS[0])
+    try:
+        for axis, incline in (("z", 90.0), ("x", 0.0)):
+            ctrl = PositionControllerNode(context=g.context, parameter_overrides=[
+                Parameter("config_file", value=str(stage)), Parameter("axis", value=axis)])
+            assert ctrl.ctrl.incline == incline
+            ctrl.destroy_node()
+        gen = WaveformGenerator(context=g.context, parameter_overrides=[
+            Parameter("config_file", value=str(stage)), Parameter("axis", value="z"),
+            Parameter("continuous", value=False)])
+        assert gen.values["amplitude"] == load_config(PAPER).waveform.amplitude
+        gen.destroy_node()
+        ctrl = PositionControllerNode(context=g.context, namespace="/z", parameter_overrides=[
+            Parameter("config_file", value=str(stage))])     # the namespace names the axis
+        assert ctrl.ctrl.incline == 90.0 and ctrl.axis == "z"
+        ctrl.destroy_node()
+        ctrl = PositionControllerNode(context=g.context, parameter_overrides=[
+            Parameter("config_file", value=str(tmp_path / "paper.yaml")),
+            Parameter("axis", value="z")])       # a device file: the axis selects nothing
+        assert ctrl.ctrl.incline == 0.0 and ctrl.axis == "z"
+        ctrl.destroy_node()
+        for axis, words in (("", r"needs an axis name \(one of x, z\)"),
+                            ("y", r"no axis 'y' \(axes: x, z\)")):
+            with pytest.raises(ConfigError, match=words):
+                PositionControllerNode(context=g.context, parameter_overrides=[
+                    Parameter("config_file", value=str(stage)),
+                    Parameter("axis", value=axis)])
+    finally:
+        g.close()
+
+
 @pytest.mark.parametrize("launch_file", ["bringup.launch.py", "slider.launch.py"])
 def test_launch_files_start_one_driver_per_axis_in_its_namespace(stage_file, launch_file,
                                                                  monkeypatch):
     """A stage file: slider_sim once with the stage file, a driver per axis in /A with the
-    axis's device file; a device file: one driver, no namespace (today's graph)."""
+    stage file and its axis; a device file: one driver, no namespace (today's graph)."""
     path = os.path.join(HERE, "..", "launch", launch_file)
     device = os.path.join(os.path.dirname(stage_file), "paper.yaml")
-    for config, want in ((stage_file, [(f"/{a}", device) for a in AXES]),
-                         (device, [(None, device)])):
+    for config, want in ((stage_file, [(f"/{a}", stage_file, a) for a in AXES]),
+                         (device, [(None, device, "")])):
         nodes = _launch_nodes(path, {"config_file": config, "params_file": "nodes.yaml",
                                      "namespace": "", "use_sim_time": "false",
                                      "driver": "waveform_generator"}, monkeypatch)
         sims = [n for n in nodes if n["executable"] == "slider_sim"]
         drivers = [n for n in nodes if n["executable"] == "waveform_generator"]
         assert len(sims) == 1 and sims[0]["parameters"][1]["config_file"] == config
-        assert [(n.get("namespace"), n["parameters"][1]["config_file"]) for n in drivers] \
-            == want
+        assert [(n.get("namespace"), n["parameters"][1]["config_file"],
+                 n["parameters"][1]["axis"]) for n in drivers] == want
 
 
 def test_stage_state_file_keeps_every_axis(stage_file, tmp_path):

@@ -154,6 +154,30 @@ def declare_config_file(node, description):
                                   spec.descriptor("config_file")).value
 
 
+#: The ``axis`` parameter of the drivers (declared by :func:`declare_device`).
+AXIS_SPEC = ParameterSpec("", "the axis this node drives: with a stage file as config_file, "
+                          "its device with the stage's overrides (payload, incline, "
+                          "preload, seed); empty: the node's namespace", read_only=True)
+
+
+def declare_device(node, description):
+    """Declare ``config_file`` and ``axis`` (read-only); return (device config, axis).
+
+    ``config_file`` is a device file, or a stage file whose axis ``axis`` (empty: the
+    node's namespace, ``/z`` -> ``z``) this node drives: that axis's device with the
+    stage's overrides and seed, as slider_sim simulates it. With a device file the axis
+    selects nothing (it is only the name a position_controller's goals may use). Raises
+    ConfigError naming the problem (a stage file's error lists its axes).
+    """
+    from ..physics.stage import load_stage
+    path = declare_config_file(node, description)
+    axis = node.declare_parameter("axis", AXIS_SPEC.default, AXIS_SPEC.descriptor("axis")).value
+    stage = load_stage(path)
+    if not stage.is_stage:
+        return stage.axes[0].config, axis
+    return stage.axis(axis or node.get_namespace().strip("/")).config, axis
+
+
 class ParameterNode(Node):
     """A node that counts refused parameter updates and survives its own callbacks.
 

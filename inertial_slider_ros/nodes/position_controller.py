@@ -39,11 +39,10 @@ from std_srvs.srv import Trigger
 
 from ..control.controller import ControllerSettings, PositionController
 from ..control.drive_command import TOPIC_DRIVE_COMMAND, command_samples
-from ..physics.config import load_config
 from ..physics.waveforms import SHAPES
 from . import interface as api
 from .common import (ParameterNode, ParameterSpec, RecentEvents, StateFile, Throttle,
-                     accepted_values, declare_all, declare_config_file, publish_status,
+                     accepted_values, declare_all, declare_device, publish_status,
                      spin_node, validate_updates)
 
 #: Samples per published stream message (50 ms at 250 kHz).
@@ -87,8 +86,6 @@ def parameter_specs(defaults):
         "sample_rate": ParameterSpec(api.DEFAULT_SAMPLE_RATE, "stream rate (Hz), shared with "
                                      "slider_sim", 1e3, 1e7, read_only=True),
         "diagnostics_rate": ParameterSpec(2.0, "/diagnostics rate (Hz)", 0.1, 100.0),
-        "axis": ParameterSpec("", "the axis a move_to goal may name (besides empty); "
-                              "empty: the node's namespace", read_only=True),
         "feedback_period": ParameterSpec(0.05, "move_to feedback at most this often (s of "
                                          "plant time and of wall time: faster than real "
                                          "time it is sent no more often)", 0.0, 10.0),
@@ -115,9 +112,8 @@ class PositionControllerNode(ParameterNode):
     def __init__(self, **kwargs):
         """Read the device, declare parameters, wire topics."""
         super().__init__("position_controller", **kwargs)
-        path = declare_config_file(self, "device YAML the defaults (stroke, travel, drive "
-                                   "shape) come from")
-        device = load_config(path)
+        device, axis = declare_device(self, "device YAML the defaults (stroke, travel, "
+                                      "drive shape) come from, or a stage file (see axis)")
         defaults = ControllerSettings.for_config(device)
         self.specs = parameter_specs(defaults)
         self.values = declare_all(self, self.specs)
@@ -155,7 +151,8 @@ class PositionControllerNode(ParameterNode):
                                  api.COMMAND_QOS)
         self.rejected_joint_commands = 0
         self.goal = None                        # the move_to goal under way (a dict)
-        self.axis = self.values["axis"] or self.get_namespace().strip("/")
+        # the axis a move_to goal may name (besides empty)
+        self.axis = axis or self.get_namespace().strip("/")
         self.action = ActionServer(self, MoveTo, api.ACTION_MOVE_TO,
                                    execute_callback=self.execute_move,
                                    goal_callback=self.on_goal,

@@ -29,11 +29,10 @@ from inertial_slider_interfaces.msg import DriveCommand, VoltageChunk
 from std_msgs.msg import Int64, String
 
 from ..control.drive_command import TOPIC_DRIVE_COMMAND, DriveSpec
-from ..physics.config import load_config
 from ..physics.waveforms import SHAPES, PeriodStream, Waveform, vendor_waveform
 from . import interface as api
 from .common import (ParameterNode, ParameterSpec, accepted_values, declare_all,
-                     declare_config_file, replace_timer, spin_node, validate_updates)
+                     declare_device, replace_timer, spin_node, validate_updates)
 
 WAVEFORM_KEYS = ("shape", "amplitude", "rise_time", "drop_time", "delay_time", "direction")
 
@@ -77,9 +76,9 @@ class WaveformGenerator(ParameterNode):
     def __init__(self, **kwargs):
         """Declare parameters and start streaming."""
         super().__init__("waveform_generator", **kwargs)
-        path = declare_config_file(self, "device YAML whose waveform section gives the "
-                                   "drive's defaults")
-        self.specs = parameter_specs(load_config(path).waveform)
+        device, _ = declare_device(self, "device YAML whose waveform section gives the "
+                                   "drive's defaults, or a stage file (see axis)")
+        self.specs = parameter_specs(device.waveform)
         self.values = declare_all(self, self.specs)
         self.waveform = self._waveform_from(self.values)
         self.stream = PeriodStream(self.values["sample_rate"])
