@@ -235,10 +235,11 @@ def run_over_dds(args, stage, axes, longest):
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)]
     for a in axes:
         # the stage file and the axis: the controller sees the axis's overrides (payload,
-        # incline, preload) and seed, as slider_sim simulates it
+        # incline, preload) and seed, as slider_sim simulates it (the axis quoted: a bare
+        # y is YAML for true)
         cmd = [executable("position_controller"), "--ros-args", "-r", f"__ns:=/{a.name}",
                "-p", "use_sim_time:=true", "-p", f"config_file:={stage_path}",
-               "-p", f"axis:={a.name}"]
+               "-p", f"axis:='{a.name}'"]
         procs.append(subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
                                       stderr=subprocess.STDOUT))
     graph = Graph("stage_targets_dds", None, args.domain)
