@@ -19,7 +19,6 @@ from inertial_slider_ros.physics.stage import load_stage
 
 XYZ = os.path.join(CONFIG, "xyz_stage.yaml")
 LAB = os.path.join(CONFIG, "lab_stage.yaml")
-URDF = os.path.join(ROOT, "urdf", "xyz_stage.urdf")
 #: One axis module riding on the axis below (config/xyz_stage.yaml's comment): block,
 #: plate, electrodes and the module's own balls (kg).
 MODULE = 5.289e-4
@@ -55,16 +54,19 @@ def test_lab_stage_is_the_xyz_stage_with_non_idealities():
         assert b.variation["rms"] > 0 and b.variation["asymmetry"] != 0
 
 
-def test_urdf_matches_the_stage_joints():
-    """urdf_parser_py reads urdf/xyz_stage.urdf: its prismatic joints are the stage's
-    joint names (x, y, z and x_piezo, y_piezo, z_piezo), each slider and its plate move
-    along the same axis (x, y, horizontal; z up), the root is the joint states' frame,
-    and the sliders' limits are the end stops (+-travel/2)."""
+@pytest.mark.parametrize("stage_file", [XYZ, LAB])
+def test_urdf_matches_the_stage_joints(stage_file):
+    """urdf_parser_py reads urdf/<stage>.urdf (lab_stage.urdf is xyz_stage.urdf: the same
+    stack): its prismatic joints are the stage's joint names (x, y, z and x_piezo,
+    y_piezo, z_piezo), each slider and its plate move along the same axis (x, y,
+    horizontal; z up), the root is the joint states' frame, and the sliders' limits are
+    the end stops (+-travel/2) of that stage's axes."""
     urdf = pytest.importorskip("urdf_parser_py.urdf")
     from inertial_slider_ros.nodes.interface import FRAME_ID
-    with open(URDF, encoding="utf-8") as handle:
+    name = os.path.splitext(os.path.basename(stage_file))[0]
+    with open(os.path.join(ROOT, "urdf", name + ".urdf"), encoding="utf-8") as handle:
         robot = urdf.URDF.from_xml_string(handle.read())
-    stage = load_stage(XYZ)
+    stage = load_stage(stage_file)
     prismatic = {j.name: j for j in robot.joints if j.type == "prismatic"}
     names = {a.slider_joint for a in stage.axes} | {a.piezo_joint for a in stage.axes}
     assert set(prismatic) == names

@@ -8,7 +8,8 @@
      (docs/model.md section 1): a 5 x 5 x 0.75 mm PZT-5A plate between 5 x 6 x 0.25 mm
      Cu-Be electrodes on a 6 x 6 x 2 mm aluminium block, two 2 mm balls; the holder on
      top is 5 x 5 x 1 mm copper. Travel +-2.5 mm (slider.travel 5 mm). Masses are
-     config/xyz_stage.yaml's. -->
+     config/xyz_stage.yaml's. urdf/lab_stage.urdf links here: config/lab_stage.yaml is the
+     same stack with a laboratory's non-idealities (its joints and limits are these). -->
 <robot name="xyz_stage">
   <material name="ceramic"><color rgba="0.85 0.80 0.60 1.0"/></material>
   <material name="copper"><color rgba="0.80 0.50 0.20 1.0"/></material>
