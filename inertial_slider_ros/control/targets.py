@@ -98,22 +98,3 @@ def summarise(targets, results, start=0.0, tolerance=None):
     return {"tolerance_m": tolerance, "all": part(rows),
             "up": part([r for r in rows if r["direction"] > 0]),
             "down": part([r for r in rows if r["direction"] < 0])}
-
-
-def summary_lines(name, summary):
-    """Text lines of one axis's summary."""
-    out = [f"axis {name or '(device)'}: tolerance {summary['tolerance_m'] * 1e9:.2f} nm"]
-    for key in ("all", "up", "down"):
-        s = summary[key]
-        e, t, n = s["abs_error_m"], s["settling_s"], s["steps"]
-        if not e.get("n"):
-            out.append(f"  {key:4s} {s['on_target']}/{s['moves']} on target")
-            continue
-        out.append(f"  {key:4s} {s['on_target']:3d}/{s['moves']:<3d} on target; |error| "
-                   f"median {e['median'] * 1e9:6.3f} nm, p95 {e['p95'] * 1e9:6.3f}, max "
-                   f"{e['max'] * 1e9:6.3f}; settling median {t['median']:.3f} s, p95 "
-                   f"{t['p95']:.3f}, max {t['max']:.3f}; steps median {n['median']:.0f}, "
-                   f"max {n['max']:.0f}")
-        for reason in s["failed"][:3]:
-            out.append(f"       failed: {reason}")
-    return out

@@ -460,14 +460,6 @@ def _phi_functions(alpha, h, out):
 
 
 @njit(cache=True, inline='always', error_model='numpy')
-def _z_step(z0, v0, v1, h, p, cf):
-    """Bristle state after h with v linear from v0 to v1 (alpha frozen at the mean |v|)."""
-    alpha = _speed_law(_mean_speed(v0, v1)[0], p)[0]
-    _phi_functions(alpha, h, cf[:3])
-    return z0 * cf[0] + v0 * cf[1] + (v1 - v0) / h * cf[2]
-
-
-@njit(cache=True, inline='always', error_model='numpy')
 def _lugre_force(z, v, p):
     """F = sigma0 z + sigma1 z' + sigma2 v with z' = v - alpha(v) z."""
     alpha = _speed_law(abs(v), p)[0]

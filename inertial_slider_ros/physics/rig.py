@@ -85,18 +85,15 @@ def shifted_pieces(rows, offsets):
     return rows
 
 
-def piece_end_voltage(row, s=None):
-    """Voltage of one piece row at local time ``s`` (default: its end)."""
-    s = row[0] if s is None else s
-    value = row[1] + s * (row[2] + s * (row[3] + s * row[4]))
-    return float(value + (row[5] * math.exp(row[6] * s) if row[5] != 0.0 else 0.0))
-
-
-def sample_segment(row, offset, count, fs):
-    """A piece row's voltage at the ends of ``count`` sample intervals after ``offset``."""
-    s = (offset + np.arange(1, count + 1)) / fs
+def piece_voltage(row, s):
+    """Voltage of one piece row at local time ``s`` (a number or an array of them)."""
     value = row[1] + s * (row[2] + s * (row[3] + s * row[4]))
     return value + (row[5] * np.exp(row[6] * s) if row[5] != 0.0 else 0.0)
+
+
+def piece_end_voltage(row, s=None):
+    """Voltage of one piece row at local time ``s`` (default: its end), as a float."""
+    return float(piece_voltage(row, row[0] if s is None else s))
 
 
 def power_blocks(count, limit=MAX_COMMAND_BLOCK):
@@ -414,38 +411,40 @@ class Rig:
         self.program = program
         self.pending = pending
 
+    def _saved_program(self, drive, key, fields):
+        """A fresh DriveProgram of a saved command entry ``key`` and its integer ``fields``.
+
+        ValueError naming ``key`` if the entry does not fit this rig.
+        """
+        try:
+            wf, live = self.command_waveform(*(drive[k] for k in COMMAND_FIELDS),
+                                             direction=int(drive["direction"]))
+            left = int(drive["periods_left"])
+            values = [int(drive[k]) for k in fields]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"{key}: {exc}") from None
+        return DriveProgram(wf, None if left < 0 else left, self.source.sample_rate,
+                            live=live), values
+
     def _restored_pending(self, drive):
         """(program, start sample) of a saved ``pending_drive``; ValueError if it does not fit.
 
         The command starts afresh when due (with its ramp from the voltage held then).
         """
-        try:
-            wf, live = self.command_waveform(*(drive[k] for k in COMMAND_FIELDS),
-                                             direction=int(drive["direction"]))
-            left, start_in = int(drive["periods_left"]), int(drive["start_in"])
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f"pending_drive: {exc}") from None
+        program, (start_in,) = self._saved_program(drive, "pending_drive", ("start_in",))
         if start_in < 0:
             raise ValueError(f"pending_drive: start_in {start_in} must be >= 0")
-        return (DriveProgram(wf, None if left < 0 else left, self.source.sample_rate,
-                             live=live), start_in)
+        return program, start_in
 
     def _restored_program(self, drive, volts):
         """The DriveProgram of a saved ``drive`` entry; ValueError if it does not fit."""
-        try:
-            wf, live = self.command_waveform(*(drive[k] for k in COMMAND_FIELDS),
-                                             direction=int(drive["direction"]))
-            left, segment, offset = (int(drive[k]) for k in ("periods_left", "segment",
-                                                             "offset"))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f"drive: {exc}") from None
-        program = DriveProgram(wf, None if left < 0 else left, self.source.sample_rate,
-                               live=live)
+        program, (segment, offset) = self._saved_program(drive, "drive", ("segment", "offset"))
         if segment == -1 or not 0 <= segment < len(program.counts) \
                 or not 0 <= offset < program.counts[segment]:
             # saved during the ramp into the command (or out of range): ramp again
-            return DriveProgram(wf, program.periods_left, program.fs, prologue_from=volts,
-                                slew_rate=self.source.slew_rate, live=live)
+            return DriveProgram(program.waveform, program.periods_left, program.fs,
+                                prologue_from=volts, slew_rate=self.source.slew_rate,
+                                live=program.live)
         program.segment, program.offset = segment, offset
         return program
 
@@ -560,7 +559,7 @@ class Rig:
         default) never comes here: its commands play as analytic pieces.
         """
         fs = self.source.sample_rate
-        samples = np.concatenate([sample_segment(row, offset, k, fs)
+        samples = np.concatenate([piece_voltage(row, (offset + np.arange(1, k + 1)) / fs)
                                   for row, offset, k in runs])
         out = self.source.amplifier.apply(samples, fs, self.source.output,
                                           self.source.max_voltage)
