@@ -246,7 +246,9 @@ def test_a_driver_given_the_stage_and_its_axis_sees_the_axis_overrides(tmp_path)
     controller knows z's incline (90 deg, the stage's override; the device file is
     level), also when only its namespace /z names the axis; the generator its drive; with
     a device file the axis selects nothing; a stage file without an axis or with an
-    unknown one is refused with a line naming the axes."""
+    unknown one is refused with a line naming the axes. Destroyed and refused nodes are
+    gone from the graph (before, the action server kept a destroyed controller alive and
+    a refused one was never destroyed: the garbage collector freed them later)."""
     from inertial_slider_ros.nodes.position_controller import PositionControllerNode
     from inertial_slider_ros.nodes.waveform_generator import WaveformGenerator
     from inertial_slider_ros.physics.config import ConfigError
@@ -282,6 +284,12 @@ def test_a_driver_given_the_stage_and_its_axis_sees_the_axis_overrides(tmp_path)
                 PositionControllerNode(context=g.context, parameter_overrides=[
                     Parameter("config_file", value=str(stage)),
                     Parameter("axis", value=axis)])
+        # destroyed and refused controllers leave the graph, their move_to servers too:
+        # no rcl handle is left for the garbage collector to free after the shutdown
+        assert g.spin_for(10.0, until=lambda: "position_controller" not in
+                          g.node.get_node_names() and not any(
+                              "move_to" in name for name, _ in
+                              g.node.get_service_names_and_types()))
     finally:
         g.close()
 

@@ -6,6 +6,7 @@ subscriptions to any rclpy node; :class:`Graph` is an rclpy node on its own cont
 with a recorder, spun from the caller's thread.
 """
 
+import gc
 import os
 import time
 
@@ -171,8 +172,13 @@ class Graph:
         return until is None
 
     def close(self):
-        """Shut the executor, the nodes and the context down."""
+        """Shut the executor, the nodes and the context down.
+
+        Garbage is collected before the context shuts down, so that rclpy objects the
+        caller dropped (a subscription's owner, a client) are freed while it is valid.
+        """
         self.executor.shutdown()
         for node in self.nodes:
             node.destroy_node()
+        gc.collect()
         rclpy.try_shutdown(context=self.context)

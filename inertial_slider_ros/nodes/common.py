@@ -7,6 +7,7 @@ choices of a string, constraints between parameters); its post-set callback appl
 accepted values. :class:`ParameterNode` counts every refused update, whoever refused it.
 """
 
+import functools
 import math
 import os
 import time
@@ -14,6 +15,7 @@ import time
 import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
+from rclpy.action import ActionClient, ActionServer
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -195,6 +197,50 @@ class ParameterNode(Node):
         self.callback_errors = 0
         self.last_callback_error = ""
         self._error_throttle = Throttle(5.0)
+
+    def __init_subclass__(cls, **kwargs):
+        """Wrap each subclass's constructor: a half-built node is destroyed when it raises.
+
+        A bad config or a refused start-up parameter raises after rclpy created the node;
+        without this its rcl handles would outlive the caller's context and be freed later
+        by the garbage collector (rclpy handles freed in arbitrary order after their
+        context has shut down can end the process with a segmentation fault).
+        """
+        super().__init_subclass__(**kwargs)
+        init = cls.__dict__.get("__init__")
+        if init is None:
+            return
+
+        @functools.wraps(init)
+        def guarded_init(self, *args, **kw):
+            try:
+                init(self, *args, **kw)
+            except BaseException:
+                self._destroy_half_built()
+                raise
+
+        cls.__init__ = guarded_init
+
+    def _destroy_half_built(self):
+        """destroy_node once, whatever part of the constructor ran."""
+        if self.__dict__.get("_half_built_destroyed"):
+            return
+        self.__dict__["_half_built_destroyed"] = True
+        try:
+            self.destroy_node()
+        except Exception:  # noqa: BLE001 - rclpy's Node.__init__ itself may have failed
+            pass
+
+    def destroy_node(self):
+        """Destroy the node's action servers and clients, then the node.
+
+        rclpy's Node.destroy_node leaves action servers and clients to the garbage
+        collector, which may free them after the context has shut down.
+        """
+        for waitable in list(self.waitables):
+            if isinstance(waitable, (ActionServer, ActionClient)):
+                waitable.destroy()
+        super().destroy_node()
 
     # -- parameters ------------------------------------------------------------------------
     def _count_refusals(self, results):
