@@ -60,6 +60,11 @@ MODE_SMOOTH = 2   # LuGre: no stick state, one smooth system
 PRESLIDING = 0.05
 WINDOW_FINE = 8  # levels between a short step and its reversal probe window
 SLIP_GROW = 2   # levels a Stribeck-type law's sliding step may grow by after a good one
+#: a Coulomb reversal is taken inside a step no longer than this (w h, w the fastest
+#: lightly damped mode: the Hermite's crossing time is then good to ~(w h)^4 / 400 of the
+#: step) when the contact is pulled the new way by more than IN_STEP_MARGIN F_s at both ends
+IN_STEP_RING = 1.6
+IN_STEP_MARGIN = 1.5
 
 NEWTON_TOL = 1e-8     # LuGre's Newton: a correction this small (relative to |v|) ends it
 NEWTON_LINEAR = 1e-4  # ... and one this small is taken with the moments to first order
@@ -826,6 +831,10 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
     exact_hold = ((p[P_MODEL] == COULOMB or p[P_MODEL] == KARNOPP) and p[P_KV] == 0.0
                   and p[P_RMS] == 0.0)
     max_grow = 16 if exact_hold else (1 if p[P_MODEL] == LUGRE else SLIP_GROW)
+    # a constant sliding force and the same contact everywhere: slip reversals taken
+    # inside a step (Karnopp's force switches where the relative velocity enters its band)
+    in_step = exact_hold and not varied
+    band = p[P_DV] if p[P_MODEL] == KARNOPP else 0.0
     aligned = p[P_MODEL] == LUGRE
     for ip in range(pieces.shape[0]):
         pc = pieces[ip]
@@ -890,6 +899,7 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
             u[2] = v1
             u[3] = h * dv1
             err = 0.0
+            reversed_here = False
             if mode == MODE_STICK:
                 _propagate(phi_all[lad, level, 1], gv_all[lad, level, 1], y, u, y1)
                 fa = _dot(fy, y1) + fv * v1 + f_g
@@ -932,7 +942,57 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                         ar1 = _dot(acc_row, y1) + acc_v * v1 + acc_f * fb + acc_g
                         if not crossed and sdir * vr0 > 0.0 and sdir * vr1 > 0.0:
                             dip = _hermite_dip(vr0, ar0, vr1, ar1, h, sdir)
-                    if crossed or dip > 0.0:
+                    if (crossed and in_step and w_ring * h <= IN_STEP_RING
+                            and sdir * vr0 >= band):
+                        # a constant force either side (Coulomb, Karnopp): the reversal in this
+                        # step, where the step's (old-force) Hermite of v crosses zero,
+                        # when the contact is pulled the new way well past F_s at both
+                        # ends (it cannot stick there); the step's force hold then has the
+                        # impulse and first moment of the force switching at the crossing,
+                        # which the slider's velocity and position see exactly
+                        fe0 = _dot(fy, y) + fv * v0 + f_g
+                        fe1 = _dot(fy, y1) + fv * v1 + f_g
+                        snew = -sdir
+                        if (snew * fe0 > IN_STEP_MARGIN * p[P_FS]
+                                and snew * fe1 > IN_STEP_MARGIN * p[P_FS]):
+                            # the crossing from the Hermite of the half it lies in (the
+                            # exact half step under the same force gives v, a mid-step)
+                            hm = 0.5 * h
+                            vm, dvm = _voltage(pc, s0 + hm)
+                            um[0] = v0
+                            um[1] = hm * dv0
+                            um[2] = vm
+                            um[3] = hm * dvm
+                            _propagate_modal(phi_all[lad, level + 1, 0],
+                                             gv_all[lad, level + 1, 0], y, um, ym)
+                            gfh = gf_all[lad, level + 1]
+                            for i in range(d):
+                                ym[i] += (gfh[i, 0] + gfh[i, 1]) * force
+                            vrm = _dot_v(c, ym)
+                            arm = _dot(acc_row, ym) + acc_v * vm + acc_f * force + acc_g
+                            vb = sdir * band    # where the force switches (Karnopp:
+                            if sdir * vrm > band:   # the edge of the stick band)
+                                tau = hm * (1.0 + _crossing_fraction(vrm - vb, arm, vr1 - vb,
+                                                                     ar1, hm))
+                            else:
+                                tau = hm * _crossing_fraction(vr0 - vb, ar0, vrm - vb, arm, hm)
+                            f_new = _slip_law(0.0, snew, pk)[0]
+                            fa2, fb2 = _hold_of_moments(
+                                force * tau + f_new * (h - tau),
+                                0.5 * (force * tau * tau + f_new * (h * h - tau * tau)), h)
+                            gfl = gf_all[lad, level]
+                            for i in range(d):
+                                ym[i] = y1[i] + gfl[i, 0] * (fa2 - fa) + gfl[i, 1] * (fb2 - fb)
+                            if sdir * _dot_v(c, ym) < band:
+                                for i in range(d):
+                                    y[i] = ym[i]
+                                mode = int(snew)
+                                force = hold_end = f_new
+                                cnt[C_REVERSAL] += 1
+                                reversed_here = True
+                    if reversed_here:
+                        pass
+                    elif crossed or dip > 0.0:
                         # go to just before the predicted crossing in few steps, then probe
                         # a window around it (a sixteenth of this step) to find it again
                         if crossed:
@@ -956,6 +1016,9 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                             goal_level = level
                         cnt[C_REJECTED] += 1
                         continue
+                if reversed_here:
+                    goal = np.int64(-1)
+                elif level < finest:
                     hm = 0.5 * h
                     vm, dvm = _voltage(pc, s0 + hm)
                     um[0] = v0
@@ -977,10 +1040,12 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                     cnt[C_FLOOR] += 1
                 if not ok:
                     cnt[C_SOLVER] += 1
-                event = mode != MODE_SMOOTH and _crossed(y, y1, sdir, c, p)
-                for i in range(d):
-                    y[i] = y1[i]
-                force, z, hold_end = f1, z1, fb
+                event = (not reversed_here and mode != MODE_SMOOTH
+                         and _crossed(y, y1, sdir, c, p))
+                if not reversed_here:
+                    for i in range(d):
+                        y[i] = y1[i]
+                    force, z, hold_end = f1, z1, fb
                 if p[P_MODEL] == KARNOPP and abs(_dot_v(c, y)) < p[P_DV]:
                     event = True      # inside the band: stick as soon as the contact can
                 if event:
