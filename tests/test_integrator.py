@@ -82,22 +82,23 @@ def test_lugre_steps_agree_with_radau(paper_plant, shape):
 @pytest.mark.parametrize("model", ["coulomb", "stribeck", "exponential"])
 def test_ideal_laws_agree_with_event_located_reference(paper_plant, model):
     """Agreement with an independent hybrid solution: DOP853 (rtol 1e-10) between
-    stick/slip events located by solve_ivp, within 0.1 % per step; Coulomb, whose slip
-    reversals the kernel takes inside a step, within 0.002 % (measured: 0.0004 %)."""
+    stick/slip events located by solve_ivp, within 0.1 % per step, and since the slip
+    reversals are taken inside a step: Coulomb within 0.002 % (measured 0.0004 %), the
+    Stribeck-type laws within 0.01 % (measured 0.0024 %; 0.0167 % before)."""
     wf = Waveform()
     fr = Friction(model=model)
     ours = steps_of(Simulator(paper_plant, fr), wf, 2)
     ref = reference_steps(paper_plant, fr, wf, 2, rtol=1e-10)
-    bound = 2e-5 if model == "coulomb" else 1e-3
+    bound = 2e-5 if model == "coulomb" else 1e-4
     assert np.all(np.abs(ours / ref - 1.0) < bound), (ours, ref)
 
 
-@pytest.mark.parametrize("model", ["coulomb", "karnopp"])
-def test_constant_force_reversals_are_taken_inside_a_step(paper_plant, model):
-    """Cost, counted: with a constant sliding force each of the ~130 slip reversals a
-    period (the plate ringing after the drop) is taken inside one step, not searched
-    for down to the finest step: under 900 step evaluations a period (2,200-2,400 when each
-    reversal was located to 0.2 ns) and no more than a few steps at the floor."""
+@pytest.mark.parametrize("model", ["coulomb", "karnopp", "stribeck"])
+def test_slip_reversals_are_taken_inside_a_step(paper_plant, model):
+    """Cost, counted: each of the ~130 slip reversals a period (the plate ringing after
+    the drop) is taken inside one step, not searched for down to the finest step: under
+    900 step evaluations a period (2,200-2,800 when each reversal was located to 0.2 ns)
+    and no more than a few steps at the floor."""
     wf = Waveform()
     sim = Simulator(paper_plant, Friction(model=model))
     sim.advance(wf.pieces(2))

@@ -29,6 +29,13 @@ How it works
   (1/16 of the step, 1/256 on short steps), instead of halving level by level. With an
   exact force hold (Coulomb, Karnopp, no viscosity, no friction profile) the step then
   grows back at once.
+* **Reversals inside a step.** When the contact is pulled the new way well past F_s at
+  both ends of a step that crosses (so it cannot stick), the ideal laws take the reversal
+  inside the step: the crossing time from the Hermite of the half step it lies in, and a
+  force hold with the impulse and first moment of the force switching there (linear
+  either side, the new side's end force implicit), which the slider sees exactly. The
+  plate ringing after the drop reverses the slip ~130 times a period; each used to be
+  searched for down to ``min_step``.
 * **LuGre pre-sliding.** While ``sigma0 |z|`` stays within ``PRESLIDING`` of F_c the
   bristle is a linear spring and damper (the neglected ``alpha z`` is that fraction of
   v), and the step is the exact discretisation of that linear system (its own ladder),
@@ -60,9 +67,10 @@ MODE_SMOOTH = 2   # LuGre: no stick state, one smooth system
 PRESLIDING = 0.05
 WINDOW_FINE = 8  # levels between a short step and its reversal probe window
 SLIP_GROW = 2   # levels a Stribeck-type law's sliding step may grow by after a good one
-#: a Coulomb reversal is taken inside a step no longer than this (w h, w the fastest
-#: lightly damped mode: the Hermite's crossing time is then good to ~(w h)^4 / 400 of the
-#: step) when the contact is pulled the new way by more than IN_STEP_MARGIN F_s at both ends
+#: an ideal law's slip reversal is taken inside a step no longer than IN_STEP_RING / w
+#: (w the fastest lightly damped mode: the step's longest ring step is 1.57 / w; the
+#: crossing comes from the Hermite of the half step it lies in) when the contact is pulled
+#: the new way by more than IN_STEP_MARGIN F_s at both ends
 IN_STEP_RING = 1.6
 IN_STEP_MARGIN = 1.5
 
@@ -521,6 +529,29 @@ def _hold_of_moments(j0, j1, h):
 
 
 @njit(cache=True, inline='always', error_model='numpy')
+def _switch_hold(f0, f_old, f_new0, tau, h, vfree, kk, snew, p):
+    """The force hold of a sliding step in which the slip reverses at ``tau``.
+
+    The force runs linearly from f0 to f_old (the old direction's law at v = 0) until
+    tau, then from f_new0 (the new direction's, at v = 0) to the end force F1, which the
+    law fixes implicitly with the end velocity. Returns the linear hold (F_a, F_b) with
+    that force's impulse and first moment, and F1. ``vfree`` is the relative velocity at
+    the step's end without friction, ``kk`` its responses to the two hold values.
+    """
+    r = h - tau
+    # impulse and first moment of the force before F1 (F1 = 0), and their rates in F1
+    j0 = 0.5 * tau * (f0 + f_old) + 0.5 * r * f_new0
+    j1 = tau * tau * (f0 + 2.0 * f_old) / 6.0 + r * f_new0 * (2.0 * tau + h) / 6.0
+    dj0 = 0.5 * r
+    dj1 = r * (tau + 2.0 * h) / 6.0
+    fa, fb = _hold_of_moments(j0, j1, h)
+    dfa, dfb = _hold_of_moments(dj0, dj1, h)
+    _, f1, _ = _solve_ideal(vfree + kk[0] * fa + kk[1] * fb, kk[0] * dfa + kk[1] * dfb,
+                            snew, p)
+    return fa + dfa * f1, fb + dfb * f1, f1
+
+
+@njit(cache=True, inline='always', error_model='numpy')
 def _solve_lugre(vpred, k0, k1, v0, z0, f0, h, p, cnt, cf, res):
     """Solve R(v1) = v1 - vpred - k0 F_a(v1) - k1 F_b(v1) = 0 for a LuGre step.
 
@@ -831,9 +862,9 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
     exact_hold = ((p[P_MODEL] == COULOMB or p[P_MODEL] == KARNOPP) and p[P_KV] == 0.0
                   and p[P_RMS] == 0.0)
     max_grow = 16 if exact_hold else (1 if p[P_MODEL] == LUGRE else SLIP_GROW)
-    # a constant sliding force and the same contact everywhere: slip reversals taken
-    # inside a step (Karnopp's force switches where the relative velocity enters its band)
-    in_step = exact_hold and not varied
+    # the ideal laws with the same contact everywhere: slip reversals taken inside a step
+    # (Karnopp's force switches where the relative velocity enters its band)
+    in_step = p[P_MODEL] != LUGRE and not varied
     band = p[P_DV] if p[P_MODEL] == KARNOPP else 0.0
     aligned = p[P_MODEL] == LUGRE
     for ip in range(pieces.shape[0]):
@@ -944,12 +975,12 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                             dip = _hermite_dip(vr0, ar0, vr1, ar1, h, sdir)
                     if (crossed and in_step and w_ring * h <= IN_STEP_RING
                             and sdir * vr0 >= band):
-                        # a constant force either side (Coulomb, Karnopp): the reversal in this
-                        # step, where the step's (old-force) Hermite of v crosses zero,
-                        # when the contact is pulled the new way well past F_s at both
-                        # ends (it cannot stick there); the step's force hold then has the
-                        # impulse and first moment of the force switching at the crossing,
-                        # which the slider's velocity and position see exactly
+                        # the reversal inside this step, where the step's (old-force)
+                        # Hermite of v crosses zero, when the contact is pulled the new
+                        # way well past F_s at both ends (it cannot stick there); the
+                        # step's force hold then has the impulse and first moment of the
+                        # force switching at the crossing (_switch_hold), which the
+                        # slider's velocity and position see exactly
                         fe0 = _dot(fy, y) + fv * v0 + f_g
                         fe1 = _dot(fy, y1) + fv * v1 + f_g
                         snew = -sdir
@@ -966,20 +997,21 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                             _propagate_modal(phi_all[lad, level + 1, 0],
                                              gv_all[lad, level + 1, 0], y, um, ym)
                             gfh = gf_all[lad, level + 1]
+                            f_mid = 0.5 * (fa + fb)
                             for i in range(d):
-                                ym[i] += (gfh[i, 0] + gfh[i, 1]) * force
+                                ym[i] += gfh[i, 0] * fa + gfh[i, 1] * f_mid
                             vrm = _dot_v(c, ym)
-                            arm = _dot(acc_row, ym) + acc_v * vm + acc_f * force + acc_g
+                            arm = _dot(acc_row, ym) + acc_v * vm + acc_f * f_mid + acc_g
                             vb = sdir * band    # where the force switches (Karnopp:
                             if sdir * vrm > band:   # the edge of the stick band)
                                 tau = hm * (1.0 + _crossing_fraction(vrm - vb, arm, vr1 - vb,
                                                                      ar1, hm))
                             else:
                                 tau = hm * _crossing_fraction(vr0 - vb, ar0, vrm - vb, arm, hm)
-                            f_new = _slip_law(0.0, snew, pk)[0]
-                            fa2, fb2 = _hold_of_moments(
-                                force * tau + f_new * (h - tau),
-                                0.5 * (force * tau * tau + f_new * (h * h - tau * tau)), h)
+                            kkl = kk_all[lad, level]
+                            fa2, fb2, f_new = _switch_hold(
+                                fa, _slip_law(0.0, sdir, pk)[0], _slip_law(0.0, snew, pk)[0],
+                                tau, h, vr1 - kkl[0] * fa - kkl[1] * fb, kkl, snew, pk)
                             gfl = gf_all[lad, level]
                             for i in range(d):
                                 ym[i] = y1[i] + gfl[i, 0] * (fa2 - fa) + gfl[i, 1] * (fb2 - fb)
