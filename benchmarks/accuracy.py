@@ -4,7 +4,8 @@
 
 For each of the four shapes on config/paper.yaml (LuGre), for every friction law on the
 paper's exponential drive, for a two-mode modal plant, for the FEM plant of
-config/paper_fem.yaml (LuGre; ``--no-fem`` leaves its Radau run of some minutes out) and
+config/paper_fem.yaml (LuGre; ``--no-fem`` leaves its Radau run of some minutes out; the
+ideal laws Coulomb and Stribeck on it always run, their reference takes seconds) and
 for an axis inclined by 10 degrees (LuGre, the weight along the axis): the step of each
 period from the core and from scipy solve_ivp (Radau rtol 1e-9 for LuGre; DOP853 rtol
 1e-10 between located stick/slip events for the ideal laws), integrated piecewise over
@@ -77,6 +78,12 @@ def main():
         fem = load_config(os.path.join(HERE, "..", "config", "paper_fem.yaml"))
         cases.append(("lugre/exponential, FEM plant", fem.build_plant(), fem.friction,
                       fem.waveform))
+    # the ideal laws on the FEM plant: its ringing makes the contact stick ~95 times a
+    # period, each stick an event (the DOP853 reference takes seconds here)
+    fem = load_config(os.path.join(HERE, "..", "config", "paper_fem.yaml"))
+    for model in ("coulomb", "stribeck"):
+        cases.append((f"{model}/exponential, FEM plant", fem.build_plant(),
+                      replace(fem.friction, model=model), fem.waveform))
     rows = []
     for name, pl, fr, wf in cases:
         tol = 0.3 if name.endswith("2-mode plant") else 1.0

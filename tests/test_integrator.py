@@ -93,6 +93,25 @@ def test_ideal_laws_agree_with_event_located_reference(paper_plant, model):
     assert np.all(np.abs(ours / ref - 1.0) < bound), (ours, ref)
 
 
+def test_sticking_on_the_fem_plant_agrees_with_reference_and_converges():
+    """Coulomb on the 27-mode FEM plant, where the ringing plate makes the contact stick
+    and break loose ~95 times a period: against DOP853 with located events within
+    0.05 % (measured 0.011 %; 0.41 % when each stick dropped the relative momentum gained
+    in its last step), and convergent in the event floor: min_step 10x smaller moves
+    the step by under 0.01 % (0.36 % before)."""
+    import os
+
+    from conftest import CONFIG
+    from inertial_slider_ros.physics.config import load_config
+    cfg = load_config(os.path.join(CONFIG, "paper_fem.yaml"))
+    plant, fr, wf = cfg.build_plant(), replace(cfg.friction, model="coulomb"), cfg.waveform
+    ours = steps_of(Simulator(plant, fr), wf, 1)
+    finer = steps_of(Simulator(plant, fr, min_step=2e-11), wf, 1)
+    ref = reference_steps(plant, fr, wf, 1, rtol=1e-10)
+    assert abs(ours[0] / ref[0] - 1.0) < 5e-4, (ours, ref)
+    assert abs(finer[0] / ours[0] - 1.0) < 1e-4, (ours, finer)
+
+
 @pytest.mark.parametrize("model", ["coulomb", "karnopp", "stribeck"])
 def test_slip_reversals_are_taken_inside_a_step(paper_plant, model):
     """Cost, counted: each of the ~130 slip reversals a period (the plate ringing after

@@ -17,7 +17,10 @@ How it works
   stuck system (slider and contact one body, its own exact matrices) when the relative
   velocity reaches zero and the contact can carry the force ``|F_a| <= F_s``; the slider is
   then *projected* onto the contact each step, so nothing creeps while stuck. Breakaway
-  when ``|F_a| > F_s``. Events are located by halving down the ladder to ``min_step``.
+  when ``|F_a| > F_s``. Events are located by halving down the ladder to ``min_step``;
+  at a stick, the last step's slide past the crossing gets the force the stuck contact
+  carries (``F_a``) from the crossing on, so the projection drops no relative momentum
+  (the error would be of the order of ``min_step`` at every stick).
 * **Steps sized to what happens.** While sliding (and always for LuGre) each step is
   checked by step doubling; the step grows to ``h_0`` while stuck and shrinks to
   nanoseconds around slip reversals. All step positions are integers on the finest grid,
@@ -1074,6 +1077,8 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                     cnt[C_SOLVER] += 1
                 event = (not reversed_here and mode != MODE_SMOOTH
                          and _crossed(y, y1, sdir, c, p))
+                crossing = event
+                vs0 = _dot_v(c, y) - sdir * band
                 if not reversed_here:
                     for i in range(d):
                         y[i] = y1[i]
@@ -1084,6 +1089,21 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                     goal = np.int64(-1)
                     fa = _dot(fy, y) + fv * v1 + f_g
                     if fa <= fs_up and -fa <= fs_dn:
+                        vs1 = _dot_v(c, y) - sdir * band
+                        if crossing and vs0 != vs1:
+                            # the step slid on past the crossing (linear in this short
+                            # step) to its end: from there on the contact carries F_a,
+                            # not the sliding force; without this the projection below
+                            # drops the relative momentum gained since, an error of
+                            # the order of the step at every stick (0.4 % of the FEM
+                            # plant's step at the 0.2 ns floor)
+                            tau = h * min(max(vs0 / (vs0 - vs1), 0.0), 1.0)
+                            dfs = fa - fb
+                            dfa, dfb = _hold_of_moments(dfs * (h - tau),
+                                                        0.5 * dfs * (h * h - tau * tau), h)
+                            gfl = gf_all[lad, level]
+                            for i in range(d):
+                                y[i] += gfl[i, 0] * dfa + gfl[i, 1] * dfb
                         mode = MODE_STICK
                         cnt[C_STICK] += 1
                         y[ivs] = _dot_v(va_row, y)
