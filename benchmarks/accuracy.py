@@ -70,6 +70,11 @@ def main():
             continue
         cases.append((f"{model}/exponential", plant, replace(cfg.friction, model=model),
                       cfg.waveform))
+    # a Stribeck-type law's reversals inside a step on other drives than the paper's
+    stribeck = replace(cfg.friction, model="stribeck")
+    cases.append(("stribeck/linear", plant, stribeck, replace(cfg.waveform, shape="linear")))
+    cases.append(("stribeck/exponential, 100 V", plant, stribeck,
+                  replace(cfg.waveform, amplitude=100.0)))
     cases.append(("lugre/exponential, 2-mode plant", example_two_mode_plant(), cfg.friction,
                   cfg.waveform))
     cases.append(("lugre/exponential, 10 deg incline", replace(plant, incline=10.0),

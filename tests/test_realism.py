@@ -87,11 +87,13 @@ def test_bad_correlation_length_names_the_key():
 
 
 # -- against the reference -----------------------------------------------------------------
-def test_vertical_axis_agrees_with_reference():
+@pytest.mark.parametrize("model", ["coulomb", "stribeck"])
+def test_vertical_axis_agrees_with_reference(model):
     """Agreement with an independent solution: solve_ivp (DOP853 between located events, the
     stuck force solved afresh from the constraint) on a vertical axis with payload and
-    preload, drive downwards, within 0.1 % per step."""
-    config = device("coulomb", incline=90.0, preload=5e-3, payload=5e-5)
+    preload, drive downwards, within 0.1 % per step (Stribeck: 0.003 %; -0.34 % when its
+    reversals inside a step ignored the axis's tight position bound)."""
+    config = device(model, incline=90.0, preload=5e-3, payload=5e-5)
     ours, ref = kernel_and_reference(config.with_waveform(direction=-1), 2)
     assert np.all(np.abs(ours / ref - 1.0) < 1e-3), (ours, ref)
 

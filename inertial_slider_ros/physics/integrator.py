@@ -538,7 +538,8 @@ def _switch_hold(f0, f_old, f_new0, tau, h, vfree, kk, snew, p):
     The force runs linearly from f0 to f_old (the old direction's law at v = 0) until
     tau, then from f_new0 (the new direction's, at v = 0) to the end force F1, which the
     law fixes implicitly with the end velocity. Returns the linear hold (F_a, F_b) with
-    that force's impulse and first moment, and F1. ``vfree`` is the relative velocity at
+    that force's impulse and first moment, F1 and the end velocity. ``vfree`` is the
+    relative velocity at
     the step's end without friction, ``kk`` its responses to the two hold values.
     """
     r = h - tau
@@ -549,9 +550,9 @@ def _switch_hold(f0, f_old, f_new0, tau, h, vfree, kk, snew, p):
     dj1 = r * (tau + 2.0 * h) / 6.0
     fa, fb = _hold_of_moments(j0, j1, h)
     dfa, dfb = _hold_of_moments(dj0, dj1, h)
-    _, f1, _ = _solve_ideal(vfree + kk[0] * fa + kk[1] * fb, kk[0] * dfa + kk[1] * dfb,
-                            snew, p)
-    return fa + dfa * f1, fb + dfb * f1, f1
+    v1, f1, _ = _solve_ideal(vfree + kk[0] * fa + kk[1] * fb, kk[0] * dfa + kk[1] * dfb,
+                             snew, p)
+    return fa + dfa * f1, fb + dfb * f1, f1, v1
 
 
 @njit(cache=True, inline='always', error_model='numpy')
@@ -866,7 +867,10 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                   and p[P_RMS] == 0.0)
     max_grow = 16 if exact_hold else (1 if p[P_MODEL] == LUGRE else SLIP_GROW)
     # the ideal laws with the same contact everywhere: slip reversals taken inside a step
-    # (Karnopp's force switches where the relative velocity enters its band)
+    # (Karnopp's force switches where the relative velocity enters its band) when the
+    # force's departure from linear either side of the crossing is within the error bounds
+    # (it is not on an inclined axis's tight position bound: a vertical Stribeck axis was
+    # -0.34 % off without this check)
     in_step = p[P_MODEL] != LUGRE and not varied
     band = p[P_DV] if p[P_MODEL] == KARNOPP else 0.0
     aligned = p[P_MODEL] == LUGRE
@@ -1012,13 +1016,25 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                             else:
                                 tau = hm * _crossing_fraction(vr0 - vb, ar0, vrm - vb, arm, hm)
                             kkl = kk_all[lad, level]
-                            fa2, fb2, f_new = _switch_hold(
-                                fa, _slip_law(0.0, sdir, pk)[0], _slip_law(0.0, snew, pk)[0],
-                                tau, h, vr1 - kkl[0] * fa - kkl[1] * fb, kkl, snew, pk)
+                            f_old = _slip_law(0.0, sdir, pk)[0]
+                            f_new0 = _slip_law(0.0, snew, pk)[0]
+                            fa2, fb2, f_new, v_new = _switch_hold(
+                                fa, f_old, f_new0, tau, h, vr1 - kkl[0] * fa - kkl[1] * fb,
+                                kkl, snew, pk)
+                            # the linear force either side against the law mid-way (v
+                            # from the step's Hermite before, linear after), as impulse
+                            v_a = _hermite(vr0, h * ar0, vr1, h * ar1, 0.5 * tau / h)
+                            dj = 0.6667 * (tau * abs(_slip_law(v_a, sdir, pk)[0]
+                                                     - 0.5 * (fa + f_old))
+                                           + (h - tau) * abs(_slip_law(0.5 * v_new, snew,
+                                                                       pk)[0]
+                                                             - 0.5 * (f_new0 + f_new)))
                             gfl = gf_all[lad, level]
                             for i in range(d):
                                 ym[i] = y1[i] + gfl[i, 0] * (fa2 - fa) + gfl[i, 1] * (fb2 - fb)
-                            if sdir * _dot_v(c, ym) < band:
+                            if sdir * _dot_v(c, ym) < band and max(
+                                    dj / (m_s * tol[TOL_V]),
+                                    0.5 * h * dj / (m_s * tol[TOL_X])) <= 1.0:
                                 for i in range(d):
                                     y[i] = ym[i]
                                 mode = int(snew)
