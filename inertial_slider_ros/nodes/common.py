@@ -237,10 +237,12 @@ class ParameterNode(Node):
         rclpy's Node.destroy_node leaves action servers and clients to the garbage
         collector, which may free them after the context has shut down.
         """
-        for waitable in list(self.waitables):
-            if isinstance(waitable, (ActionServer, ActionClient)):
-                waitable.destroy()
-        super().destroy_node()
+        try:
+            for waitable in list(self.waitables):
+                if isinstance(waitable, (ActionServer, ActionClient)):
+                    waitable.destroy()
+        finally:
+            super().destroy_node()
 
     # -- parameters ------------------------------------------------------------------------
     def _count_refusals(self, results):

@@ -75,6 +75,9 @@ SLIP_GROW = 2   # levels a Stribeck-type law's sliding step may grow by after a 
 #: crossing comes from the Hermite of the half step it lies in) when the contact is pulled
 #: the new way by more than IN_STEP_MARGIN F_s at both ends
 IN_STEP_RING = 1.6
+#: ... and when the step's cubic Hermite of the relative velocity is within this fraction
+#: of |v0| + |v1| of the exact mid-step value
+IN_STEP_HERMITE = 0.05
 IN_STEP_MARGIN = 1.5
 
 NEWTON_TOL = 1e-8     # LuGre's Newton: a correction this small (relative to |v|) ends it
@@ -538,7 +541,8 @@ def _switch_hold(f0, f_old, f_new0, tau, h, vfree, kk, snew, p):
     The force runs linearly from f0 to f_old (the old direction's law at v = 0) until
     tau, then from f_new0 (the new direction's, at v = 0) to the end force F1, which the
     law fixes implicitly with the end velocity. Returns the linear hold (F_a, F_b) with
-    that force's impulse and first moment, F1 and the end velocity. ``vfree`` is the
+    that force's impulse and first moment, F1, the end velocity and whether the law's
+    solve converged. ``vfree`` is the
     relative velocity at
     the step's end without friction, ``kk`` its responses to the two hold values.
     """
@@ -550,9 +554,9 @@ def _switch_hold(f0, f_old, f_new0, tau, h, vfree, kk, snew, p):
     dj1 = r * (tau + 2.0 * h) / 6.0
     fa, fb = _hold_of_moments(j0, j1, h)
     dfa, dfb = _hold_of_moments(dj0, dj1, h)
-    v1, f1, _ = _solve_ideal(vfree + kk[0] * fa + kk[1] * fb, kk[0] * dfa + kk[1] * dfb,
-                             snew, p)
-    return fa + dfa * f1, fb + dfb * f1, f1, v1
+    v1, f1, ok = _solve_ideal(vfree + kk[0] * fa + kk[1] * fb, kk[0] * dfa + kk[1] * dfb,
+                              snew, p)
+    return fa + dfa * f1, fb + dfb * f1, f1, v1, ok
 
 
 @njit(cache=True, inline='always', error_model='numpy')
@@ -1016,9 +1020,11 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                             else:
                                 tau = hm * _crossing_fraction(vr0 - vb, ar0, vrm - vb, arm, hm)
                             kkl = kk_all[lad, level]
-                            f_old = _slip_law(0.0, sdir, pk)[0]
-                            f_new0 = _slip_law(0.0, snew, pk)[0]
-                            fa2, fb2, f_new, v_new = _switch_hold(
+                            # the laws where the force switches (v = 0; Karnopp: the
+                            # band's edge, which its viscous term sees)
+                            f_old = _slip_law(vb, sdir, pk)[0]
+                            f_new0 = _slip_law(vb, snew, pk)[0]
+                            fa2, fb2, f_new, v_new, solved = _switch_hold(
                                 fa, f_old, f_new0, tau, h, vr1 - kkl[0] * fa - kkl[1] * fb,
                                 kkl, snew, pk)
                             # the linear force either side against the law mid-way (v
@@ -1032,9 +1038,15 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                             gfl = gf_all[lad, level]
                             for i in range(d):
                                 ym[i] = y1[i] + gfl[i, 0] * (fa2 - fa) + gfl[i, 1] * (fb2 - fb)
-                            if sdir * _dot_v(c, ym) < band and max(
+                            # the step's Hermite of v must foresee the exact mid-step
+                            # value (without a ringing mode nothing else bounds h here)
+                            foresees = abs(vrm - _hermite(vr0, h * ar0, vr1, h * ar1, 0.5)) \
+                                <= IN_STEP_HERMITE * (abs(vr0) + abs(vr1))
+                            if foresees and sdir * _dot_v(c, ym) < band and max(
                                     dj / (m_s * tol[TOL_V]),
                                     0.5 * h * dj / (m_s * tol[TOL_X])) <= 1.0:
+                                if not solved:
+                                    cnt[C_SOLVER] += 1
                                 for i in range(d):
                                     y[i] = ym[i]
                                 mode = int(snew)
