@@ -542,9 +542,8 @@ def _switch_hold(f0, f_old, f_new0, tau, h, vfree, kk, snew, p):
     tau, then from f_new0 (the new direction's, at v = 0) to the end force F1, which the
     law fixes implicitly with the end velocity. Returns the linear hold (F_a, F_b) with
     that force's impulse and first moment, F1, the end velocity and whether the law's
-    solve converged. ``vfree`` is the
-    relative velocity at
-    the step's end without friction, ``kk`` its responses to the two hold values.
+    solve converged. ``vfree`` is the relative velocity at the step's end without
+    friction, ``kk`` its responses to the two hold values.
     """
     r = h - tau
     # impulse and first moment of the force before F1 (F1 = 0), and their rates in F1
@@ -646,6 +645,31 @@ def _slip_step(phi, gv, gf, kk, y0, u, f0, z0, h, s, p, c, y1, cnt, cf, res):
 
 
 @njit(cache=True, inline='always', error_model='numpy')
+def _half_input(pc, s0, h, v0, dv0, um):
+    """Fill um with the voltage hold of the first half of the step [s0, s0 + h].
+
+    ``pc`` is the piece, v0 and dv0 the voltage and its slope at s0; returns the voltage
+    mid-step.
+    """
+    hm = 0.5 * h
+    vm, dvm = _voltage(pc, s0 + hm)
+    um[0] = v0
+    um[1] = hm * dv0
+    um[2] = vm
+    um[3] = hm * dvm
+    return vm
+
+
+@njit(cache=True, inline='always', error_model='numpy')
+def _mid_state(phi_h, gv_h, gf_h, y0, um, fa, fb, ym):
+    """The exact half step from y0 into ym under the step's force hold (fa, fb)."""
+    _propagate_modal(phi_h, gv_h, y0, um, ym)
+    f_mid = 0.5 * (fa + fb)
+    for i in range(y0.size):
+        ym[i] += gf_h[i, 0] * fa + gf_h[i, 1] * f_mid
+
+
+@njit(cache=True, inline='always', error_model='numpy')
 def _step_error(phi_h, gv_h, gf_h, y0, y1, um, fa, fb, z0, h, s, p, c, ym, cf, res, m_s,
                 tol):
     """Error estimate of a sliding step, relative to the tolerances (<= 1 is good).
@@ -656,9 +680,7 @@ def _step_error(phi_h, gv_h, gf_h, y0, y1, um, fa, fb, z0, h, s, p, c, ym, cf, r
     against those of two half steps.
     """
     f_mid = 0.5 * (fa + fb)
-    _propagate_modal(phi_h, gv_h, y0, um, ym)
-    for i in range(y0.size):
-        ym[i] += gf_h[i, 0] * fa + gf_h[i, 1] * f_mid
+    _mid_state(phi_h, gv_h, gf_h, y0, um, fa, fb, ym)
     vm = _dot_v(c, ym)
     if p[P_MODEL] != LUGRE:
         dj0 = 0.6667 * h * abs(_slip_law(vm, s, p)[0] - f_mid)
@@ -1000,17 +1022,10 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                             # the crossing from the Hermite of the half it lies in (the
                             # exact half step under the same force gives v, a mid-step)
                             hm = 0.5 * h
-                            vm, dvm = _voltage(pc, s0 + hm)
-                            um[0] = v0
-                            um[1] = hm * dv0
-                            um[2] = vm
-                            um[3] = hm * dvm
-                            _propagate_modal(phi_all[lad, level + 1, 0],
-                                             gv_all[lad, level + 1, 0], y, um, ym)
-                            gfh = gf_all[lad, level + 1]
+                            vm = _half_input(pc, s0, h, v0, dv0, um)
+                            _mid_state(phi_all[lad, level + 1, 0], gv_all[lad, level + 1, 0],
+                                       gf_all[lad, level + 1], y, um, fa, fb, ym)
                             f_mid = 0.5 * (fa + fb)
-                            for i in range(d):
-                                ym[i] += gfh[i, 0] * fa + gfh[i, 1] * f_mid
                             vrm = _dot_v(c, ym)
                             arm = _dot(acc_row, ym) + acc_v * vm + acc_f * f_mid + acc_g
                             vb = sdir * band    # where the force switches (Karnopp:
@@ -1053,9 +1068,7 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                                 force = hold_end = f_new
                                 cnt[C_REVERSAL] += 1
                                 reversed_here = True
-                    if reversed_here:
-                        pass
-                    elif crossed or dip > 0.0:
+                    if not reversed_here and (crossed or dip > 0.0):
                         # go to just before the predicted crossing in few steps, then probe
                         # a window around it (a sixteenth of this step) to find it again
                         if crossed:
@@ -1082,12 +1095,7 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                 if reversed_here:
                     goal = np.int64(-1)
                 elif level < finest:
-                    hm = 0.5 * h
-                    vm, dvm = _voltage(pc, s0 + hm)
-                    um[0] = v0
-                    um[1] = hm * dv0
-                    um[2] = vm
-                    um[3] = hm * dvm
+                    _half_input(pc, s0, h, v0, dv0, um)
                     err = _step_error(phi_all[lad, level + 1, 0], gv_all[lad, level + 1, 0],
                                       gf_all[lad, level + 1], y, y1, um, fa, fb, z, h, sdir,
                                       pk, c, ym, cf, res, m_s, tol)
@@ -1106,7 +1114,7 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                 event = (not reversed_here and mode != MODE_SMOOTH
                          and _crossed(y, y1, sdir, c, p))
                 crossing = event
-                vs0 = _dot_v(c, y) - sdir * band
+                vs0 = _dot_v(c, y) - sdir * band if crossing else 0.0
                 if not reversed_here:
                     for i in range(d):
                         y[i] = y1[i]
