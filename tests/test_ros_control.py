@@ -216,4 +216,6 @@ def test_example_client_moves_the_slider(tmp_path):
     assert good.stdout.count("on_target") == 2
     assert " 0 feedback" not in good.stdout and "feedback messages" in good.stdout
     assert bad.returncode == 1 and "rejected" in bad.stdout
-    assert [code for code, _ in stopped] == [0, 0]
+    logs = "".join(open(tmp_path / f"{name}.log").read()[-4000:]
+                   for name in ("slider_sim", "position_controller"))
+    assert [code for code, _ in stopped] == [0, 0], (stopped, logs)

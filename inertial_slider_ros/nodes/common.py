@@ -7,6 +7,7 @@ choices of a string, constraints between parameters); its post-set callback appl
 accepted values. :class:`ParameterNode` counts every refused update, whoever refused it.
 """
 
+import faulthandler
 import functools
 import math
 import os
@@ -22,6 +23,10 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from .interface import HARDWARE_ID
+
+
+#: seconds after a stop request when a node still shutting down dumps its threads' stacks
+SHUTDOWN_TRACE_AFTER = 3.0
 
 
 class ParameterSpec:
@@ -547,6 +552,9 @@ def spin_node(node_factory, args=None):
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        # a shutdown (here or in the interpreter's exit) that takes longer than this
+        # writes every thread's stack to stderr: the trace of a rare hang, for the log
+        faulthandler.dump_traceback_later(SHUTDOWN_TRACE_AFTER)
         if node is not None:
             if hasattr(node, "on_shutdown"):
                 try:
