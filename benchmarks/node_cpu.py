@@ -9,7 +9,9 @@ this process that reads slider_sim's plant time from /diagnostics:
 - ``fem``: slider_sim on config/paper_fem.yaml driven by waveform_generator, continuous;
 - ``lumped``: the same on config/paper.yaml;
 - ``moves``: slider_sim (paper_fem.yaml) and position_controller sent alternately to
-  +40 um and -40 um every 10 s (80 um moves: stepping most of the time).
+  +40 um and -40 um every 10 s (80 um moves: stepping most of the time);
+- ``goals``: the same moves as ``move_to`` action goals (a goal under way used to keep
+  the controller's executor spinning: compare with ``--base`` at 0dbf07c).
 
 Each scenario runs with the code of ``--base`` (a checkout of the baseline, e.g. ``git
 worktree add /tmp/base-drivers c0bb850``, put first on PYTHONPATH) and with this tree,
@@ -38,6 +40,7 @@ SCENARIOS = {
     "fem": ("paper_fem.yaml", "waveform_generator"),
     "lumped": ("paper.yaml", "waveform_generator"),
     "moves": ("paper_fem.yaml", "position_controller"),
+    "goals": ("paper_fem.yaml", "position_controller"),
 }
 
 
@@ -59,6 +62,22 @@ def run_once(tree, scenario, seconds, warmup, domain):
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
     target_pub = node.create_publisher(Float64, "slider/target", 10)
+    goals = None
+    if scenario == "goals":
+        from rclpy.action import ActionClient
+        from inertial_slider_interfaces.action import MoveTo
+        goals = ActionClient(node, MoveTo, "move_to")     # nodes/interface.py
+
+    def send_target(target):
+        if goals is not None:
+            goals.send_goal_async(MoveTo.Goal(target=target))
+        else:
+            target_pub.publish(Float64(data=target))
+
+    def driver_ready():
+        if goals is not None:
+            return goals.server_is_ready()
+        return target_pub.get_subscription_count() > 0
     latest = {}
 
     def on_diag(msg):
@@ -73,7 +92,7 @@ def run_once(tree, scenario, seconds, warmup, domain):
             executor.spin_once(timeout_sec=0.05)
     try:
         t0 = time.monotonic()
-        while "plant_time_s" not in latest or target_pub.get_subscription_count() == 0 \
+        while "plant_time_s" not in latest or not driver_ready() \
                 and second == "position_controller":
             executor.spin_once(timeout_sec=0.1)
             if time.monotonic() - t0 > 60.0 or any(p.poll() is not None for p in procs):
@@ -83,7 +102,7 @@ def run_once(tree, scenario, seconds, warmup, domain):
         mark = None
         while time.monotonic() - start < warmup + seconds:
             if second == "position_controller" and time.monotonic() >= next_target:
-                target_pub.publish(Float64(data=sign * 40e-6))
+                send_target(sign * 40e-6)
                 sign, next_target = -sign, next_target + 10.0
             if mark is None and time.monotonic() - start >= warmup:
                 mark = (time.monotonic(), cpu_seconds(procs[0].pid),
@@ -97,6 +116,8 @@ def run_once(tree, scenario, seconds, warmup, domain):
                 "ratio": (float(latest["plant_time_s"]) - mark[3]) / (latest["_wall"] - mark[4])}
     finally:
         stop_nodes(procs)
+        if goals is not None:
+            goals.destroy()
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
@@ -147,7 +168,8 @@ def main():
     table = [f"{'scenario':34s} {'version':7s} {'slider_sim CPU':>14s} {'driver CPU':>11s}"
              f" {'plant/wall':>10s}"]
     names = {"fem": "slider_sim FEM + generator", "lumped": "slider_sim lumped + generator",
-             "moves": "slider_sim FEM + controller 80 um"}
+             "moves": "slider_sim FEM + controller 80 um",
+             "goals": "same, as move_to goals"}
     for s in scenarios:
         for version in ("base", "new"):
             rs = runs[(s, version)]

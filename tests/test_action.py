@@ -13,6 +13,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
+from action_msgs.msg import GoalStatus  # noqa: E402
 from rclpy.action import ActionClient  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -107,11 +108,18 @@ def test_bad_goals_are_rejected_and_counted(rig, target, axis):
 
 def test_cancel_stops_the_move_and_holds(rig):
     """Cancel during a 200 um move: the goal ends cancelled with its steps so far, the
-    controller is idle, and the slider then stays where the last burst left it."""
+    controller is idle, and the slider then stays where the last burst left it.
+
+    While the move goes on the client sees the goal EXECUTING, and no callback task is
+    left pending in the executor (one that is, an execute coroutine awaiting the move's
+    end, is resumed at every spin: a full core on the EventsExecutor for the whole move).
+    """
     handle, _ = _send(rig, 200e-6)
     assert handle.accepted
     assert rig.spin_for(60.0, until=lambda: rig.ctrl.ctrl.move is not None
                         and rig.ctrl.ctrl.move.steps > 20)
+    assert rig.spin_for(30.0, until=lambda: handle.status == GoalStatus.STATUS_EXECUTING)
+    assert not [task for task, _, _ in rig.executor._tasks if not task.done()]
     cancel = handle.cancel_goal_async()
     assert rig.spin_for(30.0, until=cancel.done)
     result = _result(rig, handle)

@@ -32,7 +32,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from inertial_slider_interfaces.action import MoveTo
 from inertial_slider_interfaces.msg import DriveCommand, VoltageChunk
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.task import Future
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, Int64, String
 from std_srvs.srv import Trigger
@@ -106,6 +106,16 @@ def parameter_specs(defaults):
 SETTING_NAMES = tuple(f for f in ControllerSettings.__dataclass_fields__)
 
 
+def _mark_executing(goal_handle):
+    """Move an accepted goal to EXECUTING without starting its execute callback.
+
+    rclpy's public ``execute()`` does both; the state change alone is its private
+    ``_update_state`` (rclpy of ROS 2 Kilted). A goal being cancelled stays CANCELING.
+    """
+    if not goal_handle.is_cancel_requested:
+        goal_handle._update_state(_rclpy.GoalEvent.EXECUTE)
+
+
 class PositionControllerNode(ParameterNode):
     """Closed-loop positioning of the simulated slider."""
 
@@ -151,11 +161,13 @@ class PositionControllerNode(ParameterNode):
                                  api.COMMAND_QOS)
         self.rejected_joint_commands = 0
         self.goal = None                        # the move_to goal under way (a dict)
+        self._results = {}                      # goal id -> result of an ended goal
         # the axis a move_to goal may name (besides empty)
         self.axis = axis or self.get_namespace().strip("/")
         self.action = ActionServer(self, MoveTo, api.ACTION_MOVE_TO,
-                                   execute_callback=self.execute_move,
+                                   execute_callback=self._deliver_result,
                                    goal_callback=self.on_goal,
+                                   handle_accepted_callback=self.on_goal_accepted,
                                    cancel_callback=lambda handle: CancelResponse.ACCEPT)
         self.add_on_set_parameters_callback(self.check_parameters)
         self.add_post_set_parameters_callback(self.apply_parameters)
@@ -265,23 +277,41 @@ class PositionControllerNode(ParameterNode):
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 
-    async def execute_move(self, goal_handle):
-        """Run the move; the result comes when it ends (on target, failed, cancelled)."""
+    def on_goal_accepted(self, goal_handle):
+        """Start an accepted move now; its result goes out when the move ends (_end_goal).
+
+        No execute coroutine waits for the move: a callback task left pending is resumed
+        at every spin of the executor (the EventsExecutor's spin_once returns at once
+        while one is pending), which kept this node at a full core for the whole move
+        (0.99 of a core against 0.12, measured with `benchmarks/closed_loop.py`'s
+        goals). The goal is marked executing here, and the execute callback runs only
+        once the outcome is known, to hand over the result.
+        """
         target = float(goal_handle.request.target)
         self._end_goal("aborted", "preempted by a new move_to goal")
+        _mark_executing(goal_handle)
         now, x = self.latest if self.latest is not None else (None, None)
         reason = self.ctrl.set_target(target, now, x)
         if reason:
             goal_handle.abort()
-            return MoveTo.Result(position=math.nan if x is None else x, error=math.nan,
-                                 settling_time=math.nan, steps=0, outcome=reason)
+            self._hand_over(goal_handle, MoveTo.Result(
+                position=math.nan if x is None else x, error=math.nan,
+                settling_time=math.nan, steps=0, outcome=reason))
+            return
         self.get_logger().info(f"move_to {target:.9g} m accepted")
         self.pub_target.publish(Float64(data=target))
-        done = Future()
-        self.goal = {"handle": goal_handle, "done": done, "feedback_at": -math.inf,
+        self.goal = {"handle": goal_handle, "feedback_at": -math.inf,
                      "feedback_wall": -math.inf}
         self._publish_state()
-        return await done
+
+    def _hand_over(self, goal_handle, result):
+        """Run the execute callback of a goal that has ended: it returns ``result``."""
+        self._results[bytes(goal_handle.goal_id.uuid)] = result
+        self.action.notify_execute(goal_handle, None)
+
+    def _deliver_result(self, goal_handle):
+        """The execute callback: the goal has its terminal state; return its result."""
+        return self._results.pop(bytes(goal_handle.goal_id.uuid), MoveTo.Result())
 
     def _result(self, outcome):
         move = self.ctrl.move
@@ -303,7 +333,7 @@ class PositionControllerNode(ParameterNode):
         if handle.is_active:
             getattr(handle, {"succeeded": "succeed", "aborted": "abort",
                              "canceled": "canceled"}[how])()
-        goal["done"].set_result(result)
+        self._hand_over(handle, result)
 
     def _goal_progress(self, stamp, x):
         """Feedback, cancellation and the end of the goal under way, at each measurement."""
