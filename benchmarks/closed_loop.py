@@ -39,7 +39,7 @@ MOVES = (10e-6, -3.217e-6)
 FAST_MOVES = (10e-6, -3.217e-6, 40e-6, -40e-6, 50e-9)
 
 
-def fast_loop(time_scale, domain, repeats=1, joint_state_rate=50.0):
+def fast_loop(time_scale, domain, repeats=1, joint_state_rate=50.0, update_rate=1000.0):
     """Part 3: the lumped plant at ``time_scale`` over DDS against the offline loop; lines.
 
     slider_sim publishes joint states at ``joint_state_rate`` (Hz of plant time): nothing
@@ -53,11 +53,13 @@ def fast_loop(time_scale, domain, repeats=1, joint_state_rate=50.0):
     offline, _ = run_closed_loop(load_config(paper), FAST_MOVES, hold_time=0.3,
                                  parametric=True)
     lines = [f"3. Faster than real time: paper.yaml (lumped) at time_scale {time_scale:g} on "
-             "/clock, lock step (underrun wait), slider_sim updating at 1 kHz of wall time;",
+             "/clock, lock step (underrun wait), slider_sim updating at "
+             f"{update_rate:g} Hz of wall time;",
              "   position_controller on use_sim_time sending DriveCommands, moves as move_to "
              f"goals; joint states at {joint_state_rate:g} Hz of plant time",
              f"   `benchmarks/closed_loop.py --fast-only --time-scale {time_scale:g} "
-             f"--joint-state-rate {joint_state_rate:g} --repeats {repeats}`; "
+             f"--joint-state-rate {joint_state_rate:g} --update-rate {update_rate:g} "
+             f"--repeats {repeats}`; "
              f"load: {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}", ""]
     lines.append("        target   outcome     steps (offline)   error nm (offline)   "
                  "plant s    wall s   plant/wall")
@@ -65,7 +67,8 @@ def fast_loop(time_scale, domain, repeats=1, joint_state_rate=50.0):
         results, rec, stopped = run_moves_over_action(
             FAST_MOVES, domain + r,
             sim_args=[*LOCKSTEP_SIM_ARGS, "-p", f"time_scale:={float(time_scale)}",
-                      "-p", "update_rate:=1000.0", "-p", f"config_file:={paper}",
+                      "-p", f"update_rate:={float(update_rate)}",
+                      "-p", f"config_file:={paper}",
                       "-p", f"joint_state_rate:={float(joint_state_rate)}"],
             ctrl_args=["-p", f"config_file:={paper}", "-p", "use_sim_time:=true"])
         plant = wall = 0.0
@@ -109,6 +112,9 @@ def main():
     parser.add_argument("--time-scale", type=float, default=20.0,
                         help="part 3: plant seconds per wall second (default %(default)s)")
     parser.add_argument("--repeats", type=int, default=1, help="part 3: runs")
+    parser.add_argument("--update-rate", type=float, default=1000.0,
+                        help="part 3: slider_sim's update_rate (Hz of wall time; default "
+                        "%(default)s)")
     parser.add_argument("--joint-state-rate", type=float, default=50.0,
                         help="part 3: slider_sim's joint_state_rate (Hz of plant time; "
                         "default %(default)s: nothing in the loop reads them)")
@@ -116,7 +122,8 @@ def main():
     if not 0.01 <= args.time_scale <= 1000.0:
         parser.error(f"--time-scale: {args.time_scale:g} is outside [0.01, 1000]")
     if args.fast_only:
-        lines = fast_loop(args.time_scale, 51, args.repeats, args.joint_state_rate)
+        lines = fast_loop(args.time_scale, 51, args.repeats, args.joint_state_rate,
+                          args.update_rate)
         text = "\n".join(lines) + "\n"
         print(text)
         with open(os.path.join(args.docs, "closed_loop_fast.txt"), "w",
@@ -196,7 +203,7 @@ def main():
                       settings.tolerance, title, others=topics)
     if not args.skip_topics:
         lines += [""] + fast_loop(args.time_scale, args.domain + 2, args.repeats,
-                                  args.joint_state_rate)
+                                  args.joint_state_rate, args.update_rate)
     text = "\n".join(lines) + "\n"
     print(text)
     with open(os.path.join(args.docs, "closed_loop.txt"), "w", encoding="utf-8") as handle:

@@ -241,6 +241,7 @@ class AxisChannel:
             self.node._refused("waveform chunk", self.label + reason)
         if source is not None:
             self._take_driver(source)
+        self._resume()
 
     def on_setpoint(self, msg, info):
         """Hold a voltage set-point (refused while another source's input plays)."""
@@ -275,6 +276,17 @@ class AxisChannel:
             return
         if source is not None:
             self._take_driver(source, "drive command")
+        self._resume()
+
+    def _resume(self):
+        """Lock-step: a plant clock paused for this axis's input goes on now, not a tick later.
+
+        The controller's next command answers the state it saw where the plant paused;
+        waiting for the next timer tick would add up to one update period to every such
+        round trip.
+        """
+        if self.waiting_since is not None:
+            self.node.on_tick()
 
     def command(self, msg):
         """Hand a DriveCommand to the rig; None if accepted, else the reason."""
@@ -511,14 +523,16 @@ class SliderSim(ParameterNode):
         if due <= 0:
             self._publish_clock()
             return
-        cap = max(50, 5 * round(rate / self.values["update_rate"]))
+        # state instants one update brings at this time scale
+        per_update = max(1.0, rate * self.values["time_scale"] / self.values["update_rate"])
+        cap = max(50, 5 * round(per_update))
         if due > cap:
             # far behind (a stalled process): resynchronise rather than run away
             self.late_updates += 1
             due = cap
             self.wall0 = self._wall() - ((self.next_publish + due) / rate
                                          / self.values["time_scale"])
-        elif due > 2 * max(1.0, rate / self.values["update_rate"]):
+        elif due > 2 * per_update:
             self.late_updates += 1      # the update came more than one period late
         instants = self.next_publish + np.arange(due)
         samples = np.maximum(np.rint(instants / rate * fs).astype(np.int64),
