@@ -75,18 +75,24 @@ def fast_loop(time_scale, domain, repeats=1, joint_state_rate=50.0, update_rate=
         same = 0
         for m, core in zip(results, offline):
             err = (m["target"] - m.get("position", math.nan)) * 1e9
-            plant += m["plant_s"]
+            # plant time: the move's settling time, measured by the controller in plant
+            # time (the recorder's latest slider/monitor stamp lags by its backlog: at
+            # 40x one move read 168x); wall time: goal sent to result received, so
+            # plant/wall is a lower bound of the rate
+            settled = m.get("settling_time", 0.0)
+            plant += settled
             wall += m["wall_s"]
             same += m.get("steps") == core.steps
             lines.append(f"  {m['target'] * 1e6:+11.3f} um {m.get('outcome', ''):10s} "
                          f"{m.get('steps', 0):+6d} ({core.steps:+6d})   {err:+8.4f} "
-                         f"({core.final_error * 1e9:+8.4f})   {m['plant_s']:7.3f}  "
-                         f"{m['wall_s']:7.3f}   {m['plant_s'] / m['wall_s']:8.2f}")
+                         f"({core.final_error * 1e9:+8.4f})   {settled:7.3f}  "
+                         f"{m['wall_s']:7.3f}   {settled / m['wall_s']:8.2f}")
         diag = rec.last_diagnostics()
         lines.append(f"  run {r + 1}: {same}/{len(offline)} step counts equal offline; "
-                     f"{plant:.2f} s of plant time in {wall:.2f} s wall = {plant / wall:.2f}x "
-                     f"(slider_sim late updates {diag.get('late_updates')}, underruns "
-                     f"{diag.get('underruns')}, exit codes {[c for c, _ in stopped]})")
+                     f"{plant:.2f} s of plant time (settling) in {wall:.2f} s wall = "
+                     f"{plant / wall:.2f}x (slider_sim late updates "
+                     f"{diag.get('late_updates')}, underruns {diag.get('underruns')}, exit "
+                     f"codes {[c for c, _ in stopped]})")
     return lines
 
 
