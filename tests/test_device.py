@@ -165,9 +165,11 @@ def test_current_limit_stretches_the_drop_into_the_delay():
 def test_sampled_amplifier_agrees_with_the_analytic_stretched_drop():
     """Second method: the sample-stream amplifier (slew limit on 250 kHz samples) against
     the analytic stretched drop, at a current that makes the drop exactly four sample
-    intervals (16 us). The stretch changes the step by the same amount in both (to 1e-3 of
-    the change; measured 4e-4); each sampled step is within 5e-4 of the analytic one (the
-    sampled exponential rise, measured 2.7e-4). The stream's steepest sample step is the
+    intervals (16 us). The stretch changes the step by the same amount in both (to 5e-3 of
+    the change; measured 2.7e-3: Radau on the analytic drives gives -7.666 nm, the
+    analytic path -7.616 and the sampled -7.636, each step within 4e-4 of Radau's, so the
+    change is known to ~1 %); each sampled step is within 5e-4 of the analytic one (the
+    sampled exponential rise, measured 2.9e-4). The stream's steepest sample step is the
     limit itself."""
     end = abs(device().waveform.end_of_rise)
     current = end * 5.106e-10 / 16e-6
@@ -178,7 +180,7 @@ def test_sampled_amplifier_agrees_with_the_analytic_stretched_drop():
     sampled_cfg = device(amplifier={"max_current": current, "noise": tiny})
     s1 = simulate(sampled_cfg, 3).mean_step_m
     assert a1 < a0 - 5e-9                          # the stretch matters here
-    assert (s1 - s0) == pytest.approx(a1 - a0, rel=1e-3)
+    assert (s1 - s0) == pytest.approx(a1 - a0, rel=5e-3)
     assert s0 == pytest.approx(a0, rel=5e-4) and s1 == pytest.approx(a1, rel=5e-4)
     amp = Amplifier(slew_limit=sampled_cfg.slew_limit)
     out = amp.limit(period_samples(sampled_cfg.waveform, 250000.0), 250000.0, 0.0)

@@ -10,6 +10,7 @@ prediction check; a parameter the friction law does not use as an exact flat dir
 import csv
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -182,7 +183,9 @@ def test_fit_cli_writes_a_loadable_device_file(tmp_path):
     assert fitted.friction.mu_kinetic == pytest.approx(value, rel=1e-8)
     assert fitted.friction.mu_static == load_config(PAPER).friction.mu_static
     text = out.read_text()
-    assert "Marks' Standard Handbook" in text and "mu_kinetic = 0.3" in text
+    assert "Marks' Standard Handbook" in text
+    noted = re.search(r"mu_kinetic = ([0-9.]+) \+- ", text)
+    assert noted and float(noted.group(1)) == pytest.approx(value, rel=1e-5)
     assert plot.stat().st_size > 10000
     assert "fit: evaluation" in stderr or data["evaluations"] > 0
 

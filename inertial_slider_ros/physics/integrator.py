@@ -39,6 +39,13 @@ How it works
   either side, the new side's end force implicit), which the slider sees exactly. The
   plate ringing after the drop reverses the slip ~130 times a period; each used to be
   searched for down to ``min_step``.
+* **LuGre's local extrapolation.** The error estimate's two half steps are the better
+  solution; on a plant whose modes are all lightly damped a LuGre sliding step takes it
+  (with one Newton correction of the end velocity) and is accepted while the estimate of
+  the full step's error is within ``EXTRAPOLATED_BOUND`` times the bounds: the paper's
+  lumped LuGre step in 0.56x the steps at a smaller error. Not on the FEM plant: its
+  static residual (a stiff, heavily damped pseudo-mode) makes the contact's velocity
+  follow the force's slope, and the extrapolated state there departs from convergence.
 * **LuGre pre-sliding.** While ``sigma0 |z|`` stays within ``PRESLIDING`` of F_c the
   bristle is a linear spring and damper (the neglected ``alpha z`` is that fraction of
   v), and the step is the exact discretisation of that linear system (its own ladder),
@@ -80,8 +87,14 @@ IN_STEP_RING = 1.6
 IN_STEP_HERMITE = 0.05
 IN_STEP_MARGIN = 1.5
 
+#: LuGre on a plant of lightly damped modes: a sliding step takes its two half steps'
+#: solution (_extrapolate, local extrapolation) and is accepted while the estimate of the
+#: step's own error is within this many times the bounds. Calibrated against the Radau
+#: reference (benchmarks/accuracy.py): paper.yaml's step was -0.044 % off in 723 steps a
+#: period at the bounds without extrapolation, and is -0.037 % off in 403
+EXTRAPOLATED_BOUND = 8.0
 NEWTON_TOL = 1e-8     # LuGre's Newton: a correction this small (relative to |v|) ends it
-NEWTON_LINEAR = 1e-4  # ... and one this small is taken with the moments to first order
+NEWTON_LINEAR = 1e-2  # ... and one this small is taken with the moments to first order
 
 # The kernel's vectors are read through index constants, each derived from the one tuple
 # that names the vector's slots (numba folds module-level integers into constants).
@@ -114,6 +127,13 @@ TOL_X, TOL_V = (TOLERANCE_FIELDS.index(n) for n in TOLERANCE_FIELDS)
 #: Piece columns (:data:`~inertial_slider_ros.physics.waveforms.PIECE_COLUMNS`).
 PC_DURATION, PC_C0, PC_C1, PC_C2, PC_C3, PC_CE, PC_MU = (PIECE_COLUMNS.index(n)
                                                          for n in PIECE_COLUMNS)
+
+#: What a LuGre step's error estimate leaves for _extrapolate: the two half steps'
+#: impulse and first moment, z at the end and their derivatives in the end velocity;
+#: then the solution's hold end value
+COMPOSITE_FIELDS = ("j0", "j1", "z", "dz", "dj0", "dj1", "fb")
+X_J0, X_J1, X_Z, X_DZ, X_DJ0, X_DJ1, X_FB = (COMPOSITE_FIELDS.index(n)
+                                             for n in COMPOSITE_FIELDS)
 
 #: What one LuGre step's moments solve returns: z at the step's end, the friction impulse
 #: and first moment, and their derivatives with respect to the end velocity.
@@ -671,7 +691,7 @@ def _mid_state(phi_h, gv_h, gf_h, y0, um, fa, fb, ym):
 
 @njit(cache=True, inline='always', error_model='numpy')
 def _step_error(phi_h, gv_h, gf_h, y0, y1, um, fa, fb, z0, h, s, p, c, ym, cf, res, m_s,
-                tol):
+                tol, comp):
     """Error estimate of a sliding step, relative to the tolerances (<= 1 is good).
 
     The mid-step state comes from the exact half step under the same hold, so the
@@ -693,10 +713,47 @@ def _step_error(phi_h, gv_h, gf_h, y0, y1, um, fa, fb, z0, h, s, p, c, ym, cf, r
         _lugre_moments(z0, v0, vm, hm, p, cf, res)
         j0a, j1a, zm = res[M_J0], res[M_J1], res[M_Z1]
         _lugre_moments(zm, vm, v1, hm, p, cf, res)
+        comp[X_J0] = j0a + res[M_J0]
+        comp[X_J1] = j1a + res[M_J1] + hm * res[M_J0]
+        comp[X_Z] = res[M_Z1]
+        comp[X_DZ] = res[M_DZ1]
+        comp[X_DJ0] = res[M_DJ0]
+        comp[X_DJ1] = res[M_DJ1] + hm * res[M_DJ0]
         dj0 = abs(j0a + res[M_J0] - j0)
         dj1 = abs(j1a + res[M_J1] + hm * res[M_J0] - j1)
         dj0 = max(dj0, p[P_SIGMA0] * abs(res[M_Z1] - z1) * h)
     return max(dj0 / (m_s * tol[TOL_V]), abs(h * dj0 - dj1) / (m_s * tol[TOL_X]))
+
+
+@njit(cache=True, inline='always', error_model='numpy')
+def _extrapolate(gf, kk, y1, fa, fb, h, comp, yx):
+    """LuGre: the step's solution from its two half steps (local extrapolation), into yx.
+
+    _step_error left the two half steps' friction moments in ``comp``; their linear hold,
+    with one Newton correction of the end velocity it implies, replaces the step's hold
+    (fa, fb). The half steps were evaluated at the mid-step velocity of the step's hold;
+    the new hold changes it little unless a mode follows the force quasi-statically (the
+    FEM plant's static residual: the contact's velocity then follows the force's slope,
+    and the extrapolated state departs from convergence, so the kernel does not call this
+    there). comp receives the new hold's end value and the end bristle state; False when
+    the correction's slope is not positive (nothing taken).
+    """
+    fa2, fb2 = _hold_of_moments(comp[X_J0], comp[X_J1], h)
+    dfa2, dfb2 = _hold_of_moments(comp[X_DJ0], comp[X_DJ1], h)
+    # the step's end velocity solved v1 = vpred + kk.(fa, fb); the residual of the same
+    # equation with the new hold, and its slope
+    r = kk[0] * (fa - fa2) + kk[1] * (fb - fb2)
+    slope = 1.0 - kk[0] * dfa2 - kk[1] * dfb2
+    if not slope > 0.0:
+        return False
+    dv = -r / slope
+    fa2 += dfa2 * dv
+    fb2 += dfb2 * dv
+    for i in range(y1.size):
+        yx[i] = y1[i] + gf[i, 0] * (fa2 - fa) + gf[i, 1] * (fb2 - fb)
+    comp[X_FB] = fb2
+    comp[X_Z] += comp[X_DZ] * dv
+    return True
 
 
 @njit(cache=True, inline='always', error_model='numpy')
@@ -877,6 +934,8 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
         w_ring = max(w_ring, ring_w[i])
     cf = np.empty(6)
     res = np.empty(6)
+    comp = np.zeros(len(COMPOSITE_FIELDS))
+    yx = np.empty(d)
     t = st[S_T]
     z = st[S_Z]
     force = st[S_F]
@@ -900,6 +959,12 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
     in_step = p[P_MODEL] != LUGRE and not varied
     band = p[P_DV] if p[P_MODEL] == KARNOPP else 0.0
     aligned = p[P_MODEL] == LUGRE
+    # LuGre's sliding steps take their two half steps' solution (_extrapolate) unless a
+    # mode is not lightly damped (ring_w 0: the FEM plant's static residual)
+    extrapolating = p[P_MODEL] == LUGRE
+    for i in range(ring_w.size):
+        if ring_w[i] == 0.0:
+            extrapolating = False
     for ip in range(pieces.shape[0]):
         pc = pieces[ip]
         lad = piece_ladder[ip]
@@ -1098,7 +1163,17 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                     _half_input(pc, s0, h, v0, dv0, um)
                     err = _step_error(phi_all[lad, level + 1, 0], gv_all[lad, level + 1, 0],
                                       gf_all[lad, level + 1], y, y1, um, fa, fb, z, h, sdir,
-                                      pk, c, ym, cf, res, m_s, tol)
+                                      pk, c, ym, cf, res, m_s, tol, comp)
+                    if extrapolating and err <= EXTRAPOLATED_BOUND and _extrapolate(
+                            gf_all[lad, level], kk_all[lad, level], y1, fa, fb, h, comp, yx):
+                        # the two half steps' solution, consistent: its own error is far
+                        # below the estimate of the step's (calibrated: see the constant)
+                        for i in range(d):
+                            y1[i] = yx[i]
+                        fb = comp[X_FB]
+                        z1 = comp[X_Z]
+                        f1 = _lugre_force(z1, _dot_v(c, y1), pk)
+                        err /= EXTRAPOLATED_BOUND
                     if err > 1.0 or (mode != MODE_SMOOTH and sdir * _dot_v(c, ym) <= (
                             -p[P_DV] if p[P_MODEL] == KARNOPP
                             and abs(_dot_v(c, y)) < p[P_DV] else 0.0)):
@@ -1210,7 +1285,7 @@ class Simulator:
     ``max_step`` and ``min_step`` bound the ladder.
     """
 
-    def __init__(self, plant, friction, tolerance=1.0, max_step=100e-6, min_step=2e-10,
+    def __init__(self, plant, friction, tolerance=1.0, max_step=400e-6, min_step=2e-10,
                  end_stops=(-math.inf, math.inf), profile=None):
         """Set up matrices for ``plant`` (a ModalPlant) and ``friction`` (a Friction).
 
