@@ -49,7 +49,7 @@ How it works
 * **LuGre pre-sliding.** While ``sigma0 |z|`` stays within ``PRESLIDING`` of F_c the
   bristle is a linear spring and damper (the neglected ``alpha z`` is that fraction of
   v), and the step is the exact discretisation of that linear system (its own ladder),
-  with neither Newton nor step doubling: the paper's rise in 128 steps of ``h_0``.
+  with neither Newton nor step doubling: the paper's rise in 32 steps of ``h_0``.
 
 The compiled kernel is :func:`_run`. :class:`Simulator` holds the state and the ladders.
 """
