@@ -132,6 +132,33 @@ def test_cancel_stops_the_move_and_holds(rig):
     assert x < 150e-6
 
 
+def test_a_goal_preempted_ends_with_its_own_figures(rig):
+    """A 200 um goal under way, then a target (-100 um) on slider/target, then a second
+    goal: each preempted goal ends ABORTED with its outcome saying by what, and with the
+    steps it made (not the new move's zero); the last goal reaches its target."""
+    from std_msgs.msg import Float64
+    pub = rig.node.create_publisher(Float64, api.TOPIC_TARGET, api.COMMAND_QOS)
+    assert rig.spin_for(30.0, until=lambda: pub.get_subscription_count() > 0)
+    first, _ = _send(rig, 200e-6)
+    assert first.accepted
+    assert rig.spin_for(60.0, until=lambda: rig.ctrl.ctrl.move.steps > 10)
+    pub.publish(Float64(data=-100e-6))
+    r1 = _result(rig, first, 60.0)
+    assert r1.status == 6 and "slider/target" in r1.result.outcome       # ABORTED
+    assert r1.result.steps > 10 and math.isfinite(r1.result.error)
+    assert rig.spin_for(60.0, until=lambda: rig.ctrl.ctrl.move.target == -100e-6
+                        and rig.ctrl.ctrl.move.steps < -10)          # signed steps
+    second, _ = _send(rig, 100e-6)
+    assert second.accepted
+    assert rig.spin_for(60.0, until=lambda: rig.ctrl.ctrl.move.target == 100e-6
+                        and rig.ctrl.ctrl.move.steps > 10)
+    third, _ = _send(rig, 1e-6)
+    r2 = _result(rig, second, 60.0)
+    assert r2.status == 6 and "new move_to goal" in r2.result.outcome
+    assert r2.result.steps > 10 and math.isfinite(r2.result.error)
+    assert _result(rig, third).result.outcome == "on_target"
+
+
 @pytest.mark.parametrize("rig", ["short"], indirect=True)
 def test_a_stalled_move_aborts_with_its_reason(rig):
     """End stops at +-2 um and a goal of 5 um: the goal is aborted and the outcome says

@@ -28,6 +28,7 @@ import os
 import sys
 import time
 
+from action_msgs.msg import GoalStatus
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from inertial_slider_interfaces.action import MoveTo
 from inertial_slider_interfaces.msg import DriveCommand, VoltageChunk
@@ -287,22 +288,39 @@ class PositionControllerNode(ParameterNode):
         goals). The goal is marked executing here, and the execute callback runs only
         once the outcome is known, to hand over the result.
         """
-        target = float(goal_handle.request.target)
-        self._end_goal("aborted", "preempted by a new move_to goal")
-        _mark_executing(goal_handle)
-        now, x = self.latest if self.latest is not None else (None, None)
-        reason = self.ctrl.set_target(target, now, x)
-        if reason:
-            goal_handle.abort()
-            self._hand_over(goal_handle, MoveTo.Result(
-                position=math.nan if x is None else x, error=math.nan,
-                settling_time=math.nan, steps=0, outcome=reason))
-            return
-        self.get_logger().info(f"move_to {target:.9g} m accepted")
-        self.pub_target.publish(Float64(data=target))
-        self.goal = {"handle": goal_handle, "feedback_at": -math.inf,
-                     "feedback_wall": -math.inf}
-        self._publish_state()
+        try:
+            target = float(goal_handle.request.target)
+            self._end_goal("aborted", "preempted by a new move_to goal")
+            _mark_executing(goal_handle)
+            now, x = self.latest if self.latest is not None else (None, None)
+            reason = self.ctrl.set_target(target, now, x)
+            if reason:
+                self._finish(goal_handle, "aborted", MoveTo.Result(
+                    position=math.nan if x is None else x, error=math.nan,
+                    settling_time=math.nan, steps=0, outcome=reason))
+                return
+            self.get_logger().info(f"move_to {target:.9g} m accepted")
+            self.pub_target.publish(Float64(data=target))
+            self.goal = {"handle": goal_handle, "feedback_at": -math.inf,
+                         "feedback_wall": -math.inf}
+            self._publish_state()
+        except Exception as exc:  # noqa: BLE001 - the goal must end, the node go on
+            # no execute callback waits to catch this: end the goal here with the reason
+            self.callback_failed("move_to goal", exc)
+            if self.goal is not None and self.goal["handle"] is goal_handle:
+                self.goal = None
+            self._finish(goal_handle, "aborted", MoveTo.Result(
+                position=math.nan, error=math.nan, settling_time=math.nan, steps=0,
+                outcome=f"error: {type(exc).__name__}: {exc}"))
+
+    def _finish(self, goal_handle, how, result):
+        """Give a goal its terminal state (if it has none yet) and hand its result over."""
+        if goal_handle.is_active:
+            if goal_handle.status == GoalStatus.STATUS_ACCEPTED:
+                _mark_executing(goal_handle)
+            getattr(goal_handle, {"succeeded": "succeed", "aborted": "abort",
+                                  "canceled": "canceled"}[how])()
+        self._hand_over(goal_handle, result)
 
     def _hand_over(self, goal_handle, result):
         """Run the execute callback of a goal that has ended: it returns ``result``."""
@@ -323,17 +341,16 @@ class PositionControllerNode(ParameterNode):
                              settling_time=float(move.settling_time), steps=int(move.steps),
                              outcome=outcome)
 
-    def _end_goal(self, how, outcome):
-        """Finish the goal under way: ``how`` is succeeded, aborted or canceled."""
+    def _end_goal(self, how, outcome, result=None):
+        """Finish the goal under way: ``how`` is succeeded, aborted or canceled.
+
+        ``result``: the goal's result made beforehand (a move that replaces the goal's
+        must not lend it its figures); by default from the move under way.
+        """
         goal, self.goal = self.goal, None
         if goal is None:
             return
-        result = self._result(outcome)
-        handle = goal["handle"]
-        if handle.is_active:
-            getattr(handle, {"succeeded": "succeed", "aborted": "abort",
-                             "canceled": "canceled"}[how])()
-        self._hand_over(handle, result)
+        self._finish(goal["handle"], how, result or self._result(outcome))
 
     def _goal_progress(self, stamp, x):
         """Feedback, cancellation and the end of the goal under way, at each measurement."""
@@ -391,11 +408,13 @@ class PositionControllerNode(ParameterNode):
     def on_target(self, msg):
         """Start a closed-loop move, or refuse the target with a reason."""
         now, x = self.latest if self.latest is not None else (None, None)
+        outcome = "preempted by a target on slider/target"
+        preempted = self._result(outcome) if self.goal is not None else None
         reason = self.ctrl.set_target(msg.data, now, x)
         if reason:
             self._refuse("target", reason)
             return
-        self._end_goal("aborted", "preempted by a target on slider/target")
+        self._end_goal("aborted", outcome, preempted)
         where = (f"from {x:.9g} m" if x is not None else
                  "from the first measurement on slider/monitor")
         self.get_logger().info(f"moving to {msg.data:.9g} m ({where})")
