@@ -43,9 +43,10 @@ How it works
   solution; on a plant whose modes are all lightly damped a LuGre sliding step takes it
   (with one Newton correction of the end velocity) and is accepted while the estimate of
   the full step's error is within ``EXTRAPOLATED_BOUND`` times the bounds: the paper's
-  lumped LuGre step in 0.56x the steps at a smaller error. Not on the FEM plant: its
-  static residual (a stiff, heavily damped pseudo-mode) makes the contact's velocity
-  follow the force's slope, and the extrapolated state there departs from convergence.
+  lumped LuGre step in 0.56x the steps at a smaller error. Not when a mode has a damping
+  ratio of 0.5 or more, as the FEM plant's static residual (a stiff pseudo-mode) has: it
+  makes the contact's velocity follow the force's slope, and the extrapolated state there
+  departs from convergence.
 * **LuGre pre-sliding.** While ``sigma0 |z|`` stays within ``PRESLIDING`` of F_c the
   bristle is a linear spring and damper (the neglected ``alpha z`` is that fraction of
   v), and the step is the exact discretisation of that linear system (its own ladder),
@@ -697,7 +698,8 @@ def _step_error(phi_h, gv_h, gf_h, y0, y1, um, fa, fb, z0, h, s, p, c, ym, cf, r
     The mid-step state comes from the exact half step under the same hold, so the
     estimate sees the true velocity there. Ideal laws: how far the force at mid-step
     departs from the hold, as impulse. LuGre: the step's friction impulse and moment
-    against those of two half steps.
+    against those of two half steps, which it leaves in ``comp`` (COMPOSITE_FIELDS) for
+    _extrapolate.
     """
     f_mid = 0.5 * (fa + fb)
     _mid_state(phi_h, gv_h, gf_h, y0, um, fa, fb, ym)
@@ -736,7 +738,7 @@ def _extrapolate(gf, kk, y1, fa, fb, h, comp, yx):
     FEM plant's static residual: the contact's velocity then follows the force's slope,
     and the extrapolated state departs from convergence, so the kernel does not call this
     there). comp receives the new hold's end value and the end bristle state; False when
-    the correction's slope is not positive (nothing taken).
+    the correction's slope is below 0.5 (nothing taken).
     """
     fa2, fb2 = _hold_of_moments(comp[X_J0], comp[X_J1], h)
     dfa2, dfb2 = _hold_of_moments(comp[X_DJ0], comp[X_DJ1], h)
@@ -744,7 +746,9 @@ def _extrapolate(gf, kk, y1, fa, fb, h, comp, yx):
     # equation with the new hold, and its slope
     r = kk[0] * (fa - fa2) + kk[1] * (fb - fb2)
     slope = 1.0 - kk[0] * dfa2 - kk[1] * dfb2
-    if not slope > 0.0:
+    if not slope >= 0.5:
+        # friction that grows with the slip makes the slope >= 1; near zero the
+        # correction would be unbounded (and the error estimate did not see it)
         return False
     dv = -r / slope
     fa2 += dfa2 * dv
@@ -960,7 +964,8 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
     band = p[P_DV] if p[P_MODEL] == KARNOPP else 0.0
     aligned = p[P_MODEL] == LUGRE
     # LuGre's sliding steps take their two half steps' solution (_extrapolate) unless a
-    # mode is not lightly damped (ring_w 0: the FEM plant's static residual)
+    # mode has a damping ratio of 0.5 or more (ring_w 0; the FEM plant's static residual
+    # is such a pseudo-mode)
     extrapolating = p[P_MODEL] == LUGRE
     for i in range(ring_w.size):
         if ring_w[i] == 0.0:
