@@ -72,16 +72,19 @@ def fast_loop(time_scale, domain, repeats=1, joint_state_rate=50.0, update_rate=
                       "-p", f"joint_state_rate:={float(joint_state_rate)}"],
             ctrl_args=["-p", f"config_file:={paper}", "-p", "use_sim_time:=true"])
         plant = wall = 0.0
-        same = 0
+        same = excluded = 0
         for m, core in zip(results, offline):
             err = (m["target"] - m.get("position", math.nan)) * 1e9
             # plant time: the move's settling time, measured by the controller in plant
             # time (the recorder's latest slider/monitor stamp lags by its backlog: at
             # 40x one move read 168x); wall time: goal sent to result received, so
             # plant/wall is a lower bound of the rate
-            settled = m.get("settling_time", 0.0)
-            plant += settled
-            wall += m["wall_s"]
+            settled = m.get("settling_time", math.nan)
+            if math.isfinite(settled):
+                plant += settled
+                wall += m["wall_s"]
+            else:
+                excluded += 1
             same += m.get("steps") == core.steps
             lines.append(f"  {m['target'] * 1e6:+11.3f} um {m.get('outcome', ''):10s} "
                          f"{m.get('steps', 0):+6d} ({core.steps:+6d})   {err:+8.4f} "
@@ -90,7 +93,9 @@ def fast_loop(time_scale, domain, repeats=1, joint_state_rate=50.0, update_rate=
         diag = rec.last_diagnostics()
         lines.append(f"  run {r + 1}: {same}/{len(offline)} step counts equal offline; "
                      f"{plant:.2f} s of plant time (settling) in {wall:.2f} s wall = "
-                     f"{plant / wall:.2f}x (slider_sim late updates "
+                     f"{plant / wall if wall else math.nan:.2f}x"
+                     + (f" ({excluded} moves without a settling time left out)"
+                        if excluded else "") + " (slider_sim late updates "
                      f"{diag.get('late_updates')}, underruns {diag.get('underruns')}, exit "
                      f"codes {[c for c, _ in stopped]})")
     return lines

@@ -257,6 +257,7 @@ class AxisChannel:
         self.driver = None
         if reason:
             self.node._refused("voltage set-point", self.label + reason)
+        self._resume()
 
     def on_drive_command(self, msg, info):
         """A DriveCommand (piezo/drive_command): play its periods analytically.
@@ -524,7 +525,7 @@ class SliderSim(ParameterNode):
             self._publish_clock()
             return
         # state instants one update brings at this time scale
-        per_update = max(1.0, rate * self.values["time_scale"] / self.values["update_rate"])
+        per_update = max(1.0, rate * self.values["time_scale"] * self._tick_period())
         cap = max(50, 5 * round(per_update))
         if due > cap:
             # far behind (a stalled process): resynchronise rather than run away
