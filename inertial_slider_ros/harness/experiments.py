@@ -219,7 +219,8 @@ def run_moves_over_action(targets, domain_id, sim_args=(), ctrl_args=(), log_dir
 
     Starts slider_sim (or ``sim_command``) and position_controller, sends the targets in
     turn, each once the previous goal has its result, and records slider/monitor (not the
-    joint states: light enough for runs far faster than real time). Returns (list of
+    joint states: light enough for runs far faster than real time), and after the last
+    result waits (up to 5 s) for slider_sim's next /diagnostics. Returns (list of
     result dicts: target, accepted, outcome, position, error, settling_time, steps,
     feedback count, wall_s; the Recording; [(exit code, stop s)] of the two processes).
     """
@@ -263,6 +264,10 @@ def run_moves_over_action(targets, domain_id, sim_args=(), ctrl_args=(), log_dir
             results.append(entry)
             if progress:
                 progress(i + 1, len(targets))
+        # slider_sim's counters as of after the last move: its next /diagnostics (at 20x
+        # the moves can take less wall time than its 2 Hz period)
+        seen = len(recording.diagnostics)
+        graph.spin_for(5.0, lambda: len(recording.diagnostics) > seen)
     finally:
         stopped = stop_nodes(procs)
         client.destroy()
