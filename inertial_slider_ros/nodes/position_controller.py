@@ -291,7 +291,6 @@ class PositionControllerNode(ParameterNode):
         try:
             target = float(goal_handle.request.target)
             self._end_goal("aborted", "preempted by a new move_to goal")
-            _mark_executing(goal_handle)
             now, x = self.latest if self.latest is not None else (None, None)
             reason = self.ctrl.set_target(target, now, x)
             if reason:
@@ -300,6 +299,7 @@ class PositionControllerNode(ParameterNode):
                     settling_time=math.nan, steps=0, outcome=reason))
                 return
             self.get_logger().info(f"move_to {target:.9g} m accepted")
+            _mark_executing(goal_handle)
             self.pub_target.publish(Float64(data=target))
             self.goal = {"handle": goal_handle, "feedback_at": -math.inf,
                          "feedback_wall": -math.inf}

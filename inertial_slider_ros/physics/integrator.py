@@ -721,15 +721,15 @@ def _step_error(phi_h, gv_h, gf_h, y0, y1, um, fa, fb, z0, h, s, p, c, ym, cf, r
         comp[X_DZ] = res[M_DZ1]
         comp[X_DJ0] = res[M_DJ0]
         comp[X_DJ1] = res[M_DJ1] + hm * res[M_DJ0]
-        dj0 = abs(j0a + res[M_J0] - j0)
-        dj1 = abs(j1a + res[M_J1] + hm * res[M_J0] - j1)
-        dj0 = max(dj0, p[P_SIGMA0] * abs(res[M_Z1] - z1) * h)
+        dj0 = abs(comp[X_J0] - j0)
+        dj1 = abs(comp[X_J1] - j1)
+        dj0 = max(dj0, p[P_SIGMA0] * abs(comp[X_Z] - z1) * h)
     return max(dj0 / (m_s * tol[TOL_V]), abs(h * dj0 - dj1) / (m_s * tol[TOL_X]))
 
 
 @njit(cache=True, inline='always', error_model='numpy')
-def _extrapolate(gf, kk, y1, fa, fb, h, comp, yx):
-    """LuGre: the step's solution from its two half steps (local extrapolation), into yx.
+def _extrapolate(gf, kk, y1, fa, fb, h, comp):
+    """LuGre: the step's solution from its two half steps (local extrapolation), into y1.
 
     _step_error left the two half steps' friction moments in ``comp``; their linear hold,
     with one Newton correction of the end velocity it implies, replaces the step's hold
@@ -738,7 +738,7 @@ def _extrapolate(gf, kk, y1, fa, fb, h, comp, yx):
     FEM plant's static residual: the contact's velocity then follows the force's slope,
     and the extrapolated state departs from convergence, so the kernel does not call this
     there). comp receives the new hold's end value and the end bristle state; False when
-    the correction's slope is below 0.5 (nothing taken).
+    the correction's slope is below 0.5 (y1 and comp untouched).
     """
     fa2, fb2 = _hold_of_moments(comp[X_J0], comp[X_J1], h)
     dfa2, dfb2 = _hold_of_moments(comp[X_DJ0], comp[X_DJ1], h)
@@ -754,7 +754,7 @@ def _extrapolate(gf, kk, y1, fa, fb, h, comp, yx):
     fa2 += dfa2 * dv
     fb2 += dfb2 * dv
     for i in range(y1.size):
-        yx[i] = y1[i] + gf[i, 0] * (fa2 - fa) + gf[i, 1] * (fb2 - fb)
+        y1[i] += gf[i, 0] * (fa2 - fa) + gf[i, 1] * (fb2 - fb)
     comp[X_FB] = fb2
     comp[X_Z] += comp[X_DZ] * dv
     return True
@@ -939,7 +939,6 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
     cf = np.empty(6)
     res = np.empty(6)
     comp = np.zeros(len(COMPOSITE_FIELDS))
-    yx = np.empty(d)
     t = st[S_T]
     z = st[S_Z]
     force = st[S_F]
@@ -1170,11 +1169,9 @@ def _run(y, st, cnt, pieces, piece_ladder, ladder, rows, p, profile, m_s, tol, s
                                       gf_all[lad, level + 1], y, y1, um, fa, fb, z, h, sdir,
                                       pk, c, ym, cf, res, m_s, tol, comp)
                     if extrapolating and err <= EXTRAPOLATED_BOUND and _extrapolate(
-                            gf_all[lad, level], kk_all[lad, level], y1, fa, fb, h, comp, yx):
-                        # the two half steps' solution, consistent: its own error is far
+                            gf_all[lad, level], kk_all[lad, level], y1, fa, fb, h, comp):
+                        # y1 is now the two half steps' solution: its own error is far
                         # below the estimate of the step's (calibrated: see the constant)
-                        for i in range(d):
-                            y1[i] = yx[i]
                         fb = comp[X_FB]
                         z1 = comp[X_Z]
                         f1 = _lugre_force(z1, _dot_v(c, y1), pk)
